@@ -15,7 +15,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ertchd.record import STAGES, atomic_path, blueprint_for, stage_app_id
+from ertchd._io import atomic_path
+from ertchd.record import STAGES, blueprint_for, stage_app_id
 
 
 def write_all(out_dir: Path) -> list[Path]:

@@ -33,9 +33,10 @@ from typing import Any
 
 import polars as pl
 
+from ertchd._io import atomic_path, atomic_write_text
+
 from ._profiles import CONDITIONS, PAPER_PLANNERS, TASKS
 from ._stats import _rank
-from ._store import atomic_path, atomic_write_text
 
 __all__ = [
     "OMPL_STATUS_NAMES",

@@ -9,9 +9,10 @@ from typing import Any
 
 import polars as pl
 
+from ertchd._io import atomic_path
+
 from ._format import lookup, num, planner_order, task_label, task_order
 from ._profiles import TASKS
-from ._store import atomic_path
 
 __all__ = ["fig8"]
 

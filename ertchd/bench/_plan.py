@@ -27,7 +27,6 @@ limit (``plan.json`` only), 4 a path that failed the re-check, 2 bad input.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -37,6 +36,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ertchd._io import file_digest, replace_folder
 
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
@@ -209,27 +210,6 @@ def _prepare_out(out: Path, force: bool) -> None:
         raise PlanQueryError(f"output folder {out}: {parent} is not writable; choose another folder")
 
 
-def _publish(tmp: Path, out: Path) -> None:
-    """Move the completed ``tmp`` folder onto ``out`` (replacing an old one last)."""
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        out.rename(old)
-    try:
-        tmp.rename(out)
-    except BaseException:
-        if old is not None:
-            old.rename(out)
-        raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def _sha256(path: Path) -> str:
-    with open(path, "rb") as f:
-        return hashlib.file_digest(f, "sha256").hexdigest()
-
-
 def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, Any]]:
     from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError
 
@@ -257,7 +237,7 @@ def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, A
         hint = f" (it is {other}'s: use --planner {other})" if other else ""
         raise PlanQueryError(f"database {p} holds {'/'.join(sources)} experiences; {planner} needs "
                              f"{need} experiences{hint}")
-    return db, {"path": str(p), "sha256": _sha256(p), "experiences": len(db),
+    return db, {"path": str(p), "sha256": file_digest(p), "experiences": len(db),
                 "source": need, "channels": sorted(set(db.channels)),
                 "metadata_scene": db.metadata.get("user_scene")}
 
@@ -292,7 +272,7 @@ def _make_planner(name: str, database: Any, gmr: Any, task: str,
             model = load_gmr(p)
         except ValueError as exc:
             raise PlanQueryError(f"GMR model unreadable: {exc}") from None
-        return GMRRRT(model, name=name), {"path": str(p), "sha256": _sha256(p), "kind": "gmr"}
+        return GMRRRT(model, name=name), {"path": str(p), "sha256": file_digest(p), "kind": "gmr"}
     if name == "RRT-Connect":
         from ertchd.planners import RRTConnect
 
@@ -473,7 +453,7 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
                                  trees=res.info.get("trees", ()))
         (tmp / "plan.json").write_text(json.dumps(to_jsonable(record), indent=1) + "\n")
         names = sorted(f.name for f in tmp.iterdir())
-        _publish(tmp, out)
+        replace_folder(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

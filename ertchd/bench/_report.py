@@ -18,13 +18,14 @@ from typing import Any
 
 import polars as pl
 
+from ertchd._io import atomic_path, atomic_write_text
+
 from ._arena import write_arena_db, write_logs
 from ._figure import fig8
 from ._markdown import markdown_report
 from ._paper import PAPER_RESULTS
 from ._profiles import Profile
 from ._stats import significance, summary, time_reduction
-from ._store import atomic_path, atomic_write_text
 
 __all__ = ["machine_info", "write_report"]
 

@@ -3,60 +3,26 @@
 Every finished chunk of trials becomes one part file, written to a hidden temporary file beside
 it and renamed into place, so a killed run leaves whole parts (and temporary files that
 `ResultStore.clean` deletes) and restarts where it stopped without losing or repeating a trial.
-`atomic_path` / `atomic_write_text` are the same atomic write for the report's files.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import os
-import tempfile
 import warnings
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import polars as pl
 
+from ertchd._io import atomic_path, is_temp_name, remove_temps
+
 from ._schema import ROW_SCHEMA, conform, rows_frame
 
-__all__ = ["ResultStore", "atomic_path", "atomic_write_text"]
+__all__ = ["ResultStore"]
 
 
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; on success rename it onto ``path`` atomically.
-
-    The temporary file is hidden (``.<name>.tmp-<pid>-<random>``), flushed to disk before the
-    `os.replace`, and removed if the block raises. `ResultStore.clean` removes ones left by a kill.
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        yield tmp
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically; returns the path."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(path)
-
-
-def _is_temp(name: str) -> bool:
-    return name.startswith(".") and ".tmp-" in name
 
 
 class ResultStore:
@@ -86,17 +52,11 @@ class ResultStore:
 
     def parts(self) -> list[Path]:
         """Finished part files, sorted by name."""
-        return sorted(p for p in self.folder.glob("part-*.parquet") if not _is_temp(p.name))
+        return sorted(p for p in self.folder.glob("part-*.parquet") if not is_temp_name(p.name))
 
     def clean(self) -> list[Path]:
         """Delete temporary files left by an interrupted write; returns what was removed."""
-        removed = []
-        for p in self.folder.iterdir():
-            if _is_temp(p.name) and p.is_file():
-                with contextlib.suppress(FileNotFoundError):
-                    p.unlink()
-                    removed.append(p)
-        return removed
+        return remove_temps(self.folder)
 
     @staticmethod
     def part_name(keys: Iterable[str]) -> str:
@@ -113,7 +73,7 @@ class ResultStore:
         if len(set(keys)) != len(keys):
             raise ValueError("duplicate keys within one chunk")
         path = self.folder / self.part_name(keys)
-        with atomic_path(path) as tmp:
+        with atomic_path(path, durable=True) as tmp:
             df.write_parquet(tmp)
         return path
 

@@ -42,7 +42,6 @@ files match their sha256 is skipped. The manifest is rewritten atomically after 
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -54,6 +53,8 @@ from typing import Any
 
 import numpy as np
 import polars as pl
+
+from ertchd._io import atomic_write_json, file_digest, replace_folder
 
 from ._camera import Camera
 from ._demonstrator import ArmMotion, Trial, simulate_trials
@@ -252,25 +253,9 @@ class DemoManifest:
 # --------------------------------------------------------------------------------------------
 # Files: hashing and atomic writes
 # --------------------------------------------------------------------------------------------
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def _write_json_atomic(obj: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        tmp.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def _folder_hashes(folder: Path) -> dict[str, str]:
-    return {p.name: _sha256(p) for p in sorted(folder.iterdir()) if p.is_file() and p.name != DEMO_META_NAME}
+    return {p.name: file_digest(p) for p in sorted(folder.iterdir())
+            if p.is_file() and p.name != DEMO_META_NAME}
 
 
 def _existing_entry(folder: Path, settings: dict[str, Any]) -> DemoEntry | None:
@@ -301,23 +286,12 @@ def _write_demo_folder(out: Path, demo_id: str, settings: dict[str, Any],
     tmp.mkdir()
     try:
         entry = produce(tmp)
-        _write_json_atomic({"settings": settings, "entry": asdict(entry)}, tmp / DEMO_META_NAME)
-        _replace_folder(tmp, out / demo_id)
+        atomic_write_json(tmp / DEMO_META_NAME, {"settings": settings, "entry": asdict(entry)}, indent=2)
+        replace_folder(tmp, out / demo_id)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return entry
-
-
-def _replace_folder(tmp: Path, folder: Path) -> None:
-    """Move the finished ``tmp`` folder onto ``folder`` (replacing a stale one)."""
-    old = None
-    if folder.exists():
-        old = folder.with_name(f".{folder.name}.{uuid.uuid4().hex}.old")
-        os.replace(folder, old)
-    os.replace(tmp, folder)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 # --------------------------------------------------------------------------------------------
@@ -472,7 +446,7 @@ def _produce(folder: Path, task: str, channel: str, target: int, trial_no: int, 
     trial = simulate_trials(task_outline(task, target), 1, motion_ss, TRUTH_RATE_HZ,
                             duration_range=duration_range)[0]
     radius = DEFAULT_MARKER_RADIUS if render is None else render.marker_radius
-    _write_json_atomic(camera.to_dict() | {"marker_radius": radius}, folder / "camera.json")
+    atomic_write_json(folder / "camera.json", camera.to_dict() | {"marker_radius": radius}, indent=2)
     if channel == "mocap":
         tracks = mocap_tracks(trial, demo_id, task, target, np.random.default_rng(mocap_ss),
                               rate_hz=MOCAP_RATE_HZ)
@@ -592,11 +566,11 @@ def record_demonstrations(
             written += 1
             status = "written"
         entries.append(entry)
-        _write_json_atomic(manifest(False).to_dict(), out / MANIFEST_NAME)
+        atomic_write_json(out / MANIFEST_NAME, manifest(False).to_dict(), indent=2)
         if progress is not None:
             progress(i + 1, len(jobs), demo_id, status)
     result = manifest(True)
-    _write_json_atomic(result.to_dict(), out / MANIFEST_NAME)
+    atomic_write_json(out / MANIFEST_NAME, result.to_dict(), indent=2)
     return result
 
 
@@ -637,7 +611,7 @@ def _checked_folder(out: Path, entry: DemoEntry, verify: bool) -> Path:
             path = folder / name
             if not path.is_file():
                 raise DemoDataError(f"{path}: listed in the manifest but missing")
-            if _sha256(path) != digest:
+            if file_digest(path) != digest:
                 raise DemoDataError(f"{path}: content differs from the manifest (sha256 mismatch)")
     return folder
 

@@ -12,13 +12,14 @@ The ground-truth table of a synthetic demo has the same layout without ``channel
 from __future__ import annotations
 
 import os
-import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import polars as pl
+
+from ertchd._io import atomic_path
 
 __all__ = [
     "CHANNELS",
@@ -352,16 +353,9 @@ def validate_truth(df: pl.DataFrame, *, source: str = "truth") -> pl.DataFrame:
 # Files
 # --------------------------------------------------------------------------------------------
 def _atomic_write_parquet(df: pl.DataFrame, path: str | os.PathLike) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
+    with atomic_path(path) as tmp:
         df.write_parquet(tmp, compression="zstd", statistics=True)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return Path(path)
 
 
 def _read_parquet(path: str | os.PathLike) -> pl.DataFrame:

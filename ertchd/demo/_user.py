@@ -45,15 +45,15 @@ from typing import Any
 import numpy as np
 import polars as pl
 
+from ertchd._io import atomic_write_json, file_digest
+
 from ._stage import (
     MANIFEST_NAME,
     DemoEntry,
     DemoManifest,
     _existing_entry,
     _folder_hashes,
-    _sha256,
     _write_demo_folder,
-    _write_json_atomic,
 )
 from ._tracks import DemoDataError, demo_arrays, read_tracks, write_tracks
 
@@ -116,7 +116,7 @@ class UserTaskDemos:
         """What the output depends on besides the source files."""
         return {"stage": USER_STAGE_VERSION, "tracker": self.tracker, "fps": self.fps,
                 "marker_radius": self.marker_radius, "task_from_source": self.task_from_source,
-                "camera": _sha256(self.camera) if self.camera else None}
+                "camera": file_digest(self.camera) if self.camera else None}
 
     def fingerprint(self) -> str:
         """sha256 over every source file's content and the settings (the stage's cache key)."""
@@ -125,7 +125,7 @@ class UserTaskDemos:
             h.update(f"{d.demo_id}\0{d.kind}\0{d.target}\0".encode())
             for f in _source_files(d.path):
                 h.update(f.name.encode())
-                h.update(_sha256(f).encode())
+                h.update(file_digest(f).encode())
         return h.hexdigest()
 
 
@@ -407,7 +407,7 @@ def import_user_demonstrations(spec: UserTaskDemos, out_dir: str | os.PathLike, 
                             base | {"source": str(spec.folder)}, tuple(entries), complete, written, skipped)
 
     for i, demo in enumerate(spec.demos):
-        settings = base | {"source_sha256": [_sha256(f) for f in _source_files(demo.path)],
+        settings = base | {"source_sha256": [file_digest(f) for f in _source_files(demo.path)],
                            "kind": demo.kind, "target": demo.target}
         entry = _existing_entry(out / demo.demo_id, settings)
         if entry is not None:
@@ -419,11 +419,11 @@ def import_user_demonstrations(spec: UserTaskDemos, out_dir: str | os.PathLike, 
             written += 1
             status = "written"
         entries.append(entry)
-        _write_json_atomic(manifest(False).to_dict(), out / MANIFEST_NAME)
+        atomic_write_json(out / MANIFEST_NAME, manifest(False).to_dict(), indent=2)
         if progress is not None:
             progress(i + 1, len(spec.demos), demo.demo_id, status)
     result = manifest(True)
-    _write_json_atomic(result.to_dict(), out / MANIFEST_NAME)
+    atomic_write_json(out / MANIFEST_NAME, result.to_dict(), indent=2)
     return result
 
 

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import os
 import re
-import uuid
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from ertchd._io import temp_sibling
 
 from ._tracks import DemoDataError, check_frame_rate
 
@@ -66,8 +67,7 @@ def write_video(
     code = fourcc or _FOURCC.get(path.suffix.lower())
     if code is None:
         raise ValueError(f"unsupported video suffix {path.suffix!r}; use .mp4, .avi or .mkv")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = str(path.with_name(f".{path.stem}.{uuid.uuid4().hex}{path.suffix}"))
+    tmp = str(temp_sibling(path, keep_suffix=True))  # OpenCV picks the container by the suffix
     writer = None
     n = 0
     try:

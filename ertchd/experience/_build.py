@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ertchd._io import atomic_path
 from ertchd._seeds import stream_seed
 from ertchd.dmp import DMP
 from ertchd.experience._database import ExperienceDatabase
@@ -257,16 +258,11 @@ def fit_gmr(db: ExperienceDatabase, n_components: int = 8, seed: int = 0):
 def save_gmr(gmr, path) -> None:
     """Write a fitted GMR's mixture (weights (K,), means (K, 1+n), covariances (K, 1+n, 1+n))
     to an ``.npz`` file atomically."""
-    import os
-    from pathlib import Path
-
     if not gmr.fitted:
         raise ValueError("the GMR is not fitted")
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
-    np.savez(tmp, weights=gmr.weights_, means=gmr.means_, covariances=gmr.covariances_,
-             n_components=gmr.n_components, seed=gmr.seed)
-    tmp.replace(path)
+    with atomic_path(path, keep_suffix=True) as tmp:
+        np.savez(tmp, weights=gmr.weights_, means=gmr.means_, covariances=gmr.covariances_,
+                 n_components=gmr.n_components, seed=gmr.seed)
 
 
 def load_gmr(path):

@@ -19,7 +19,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -28,6 +27,8 @@ from typing import Any
 import numpy as np
 import polars as pl
 from numpy.typing import ArrayLike, NDArray
+
+from ertchd._io import atomic_path
 
 __all__ = [
     "FORMAT_VERSION",
@@ -250,14 +251,8 @@ class ExperienceDatabase:
         target = Path(path)
         if not target.parent.is_dir():
             raise FileNotFoundError(f"directory {target.parent} does not exist")
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-        os.close(fd)
-        try:
+        with atomic_path(target) as tmp:
             self.to_frame().write_parquet(tmp, metadata={METADATA_KEY: json.dumps(self._header())})
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
         return target
 
     @classmethod

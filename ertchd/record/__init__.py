@@ -16,7 +16,6 @@ All files are written atomically (temporary file in the same folder, then ``os.r
 Times in MCAP are integer nanoseconds; quaternions are xyzw everywhere.
 """
 
-from ertchd.record._atomic import atomic_path
 from ertchd.record._blueprints import (
     STAGES,
     blueprint_for,
@@ -63,7 +62,7 @@ from ertchd.record._verify import RerunToolError, convert_mcap, rerun_cli, rrd_e
 
 __all__ = [
     "FEATURE_COLUMNS", "JOINT_NAMES", "JSON_SCHEMAS", "STAGES", "McapRecorder", "RerunToolError",
-    "StageRecording", "TopicSummary", "atomic_path", "blueprint_for", "convert_mcap",
+    "StageRecording", "TopicSummary", "blueprint_for", "convert_mcap",
     "demonstrations_blueprint", "dmp_blueprint", "experiences_blueprint", "feature_blueprint",
     "finite_runs", "log_dmp_rollouts", "log_experiences", "log_feature", "log_joint_scalars",
     "log_robot_path", "log_scene", "log_statistics", "log_tracks_3d", "log_trees", "log_video_frames",

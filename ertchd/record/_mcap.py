@@ -38,7 +38,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from ertchd.record._atomic import temp_sibling
+from ertchd._io import temp_sibling
 from ertchd.record._json import dumps, json_schema
 
 __all__ = ["JOINT_NAMES", "McapRecorder", "TopicSummary", "read_mcap_json", "read_mcap_metadata",

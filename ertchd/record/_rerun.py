@@ -29,7 +29,7 @@ import polars as pl
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ertchd.record._atomic import temp_sibling
+from ertchd._io import temp_sibling
 from ertchd.record._blueprints import STAGES, blueprint_for
 
 __all__ = [

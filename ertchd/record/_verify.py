@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ertchd.record._atomic import atomic_path
+from ertchd._io import atomic_path
 
 __all__ = ["RerunToolError", "convert_mcap", "rerun_cli", "rrd_entities", "verify_rrd"]
 

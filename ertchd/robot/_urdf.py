@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from ertchd._io import atomic_write_text
 from ertchd.robot._kinematics import (
     A2,
     D1,
@@ -201,7 +202,4 @@ def urdf_text() -> str:
 
 def write_urdf(path: Path = URDF_PATH) -> Path:
     """Write :func:`urdf_text` to ``path`` atomically and return the path."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(urdf_text())
-    tmp.replace(path)
-    return path
+    return atomic_write_text(path, urdf_text())

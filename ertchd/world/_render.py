@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ertchd._io import atomic_path
 from ertchd.world._pb import pb
 from ertchd.world._spec import SceneSpec
 from ertchd.world._world import robot_urdf_with_held_object
@@ -68,9 +69,7 @@ def render_scene(scene: SceneSpec, configurations: list[np.ndarray], path: Path,
         pb.disconnect(cid)
     img = np.reshape(np.asarray(rgba, dtype=np.uint8), (height, width, 4))[:, :, :3]
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_path = path.with_name(path.stem + ".tmp.png")
-    if not cv2.imwrite(str(tmp_path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
-        raise OSError(f"could not write {tmp_path}")
-    tmp_path.replace(path)
+    with atomic_path(path, keep_suffix=True) as tmp:
+        if not cv2.imwrite(str(tmp), cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
+            raise OSError(f"could not write {path}")
     return path

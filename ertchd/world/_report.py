@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ertchd._io import atomic_write_json
 from ertchd.world._problems import CONDITIONS, ProblemSet, problem_set, scripted_path
 from ertchd.world._render import render_scene
 from ertchd.world._tasks import TASK_NAMES, get_task
@@ -29,14 +28,6 @@ class TaskReport:
     redraw_reasons: dict[str, int]
     scripted_valid: int | None = None
     scripted_checked: int | None = None
-
-
-def write_json_atomic(path: Path, data: object) -> None:
-    """Write ``data`` as JSON to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(path)
 
 
 def build_problem_sets(out: Path, seed: int = 0, n_condition1: int = 100,
@@ -71,7 +62,7 @@ def build_problem_sets(out: Path, seed: int = 0, n_condition1: int = 100,
                     p = ps.problems[0]
                     render_scene(p.scene, [p.start, p.goal], out / "scenes" / f"{task}.png",
                                  **CAMERAS[task])
-            write_json_atomic(out / "problems" / f"{task}_{condition}.json",
+            atomic_write_json(out / "problems" / f"{task}_{condition}.json",
                               {"task": task, "condition": condition, "seed": seed,
                                "redraws": ps.redraws, "redraw_reasons": ps.redraw_reasons,
                                "problems": [p.to_dict() for p in ps.problems]})
@@ -80,5 +71,5 @@ def build_problem_sets(out: Path, seed: int = 0, n_condition1: int = 100,
             log(f"{task:10s} {condition}: {rep.problems} problems, {rep.redraws} redraws"
                 f"{extra} ({time.perf_counter() - t0:.1f} s)")
             reports.append(rep)
-    write_json_atomic(out / "problems" / "summary.json", [r.__dict__ for r in reports])
+    atomic_write_json(out / "problems" / "summary.json", [r.__dict__ for r in reports])
     return reports

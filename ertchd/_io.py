@@ -1,0 +1,158 @@
+"""Files: the one atomic writer and the one file digest of the library.
+
+Every output is written to a hidden temporary sibling and moved into place with
+``os.replace``, so a reader sees the old file or the new one, never half of one, and a writer
+that fails (or is interrupted) leaves nothing behind.  Temporary names are
+``.{name}.tmp-{pid}-{random}.tmp``: hidden, never matched by a glob for the final suffix
+(``*.rrd``, ``*.parquet``), and recognised by :func:`is_temp_name` so that a clean-up after a
+kill can remove them.
+
+This module sits below every other one: it imports nothing from ``ertchd``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
+from pathlib import Path
+from typing import Any
+
+__all__ = ["atomic_path", "atomic_write_json", "atomic_write_text", "file_digest", "is_temp_name",
+           "remove_temps", "replace_folder", "temp_sibling"]
+
+
+def _umask() -> int:
+    try:  # Linux: read it without changing it (os.umask is process-wide and racy)
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def is_temp_name(name: str) -> bool:
+    """True for the name of a temporary file made by :func:`temp_sibling`."""
+    return name.startswith(".") and ".tmp-" in name
+
+
+def temp_sibling(path: str | os.PathLike[str], *, keep_suffix: bool = False) -> Path:
+    """Create an empty temporary file beside ``path`` and return its path.
+
+    ``keep_suffix``: end the name with ``path``'s suffix instead of ``.tmp``, for writers that
+    choose the format by it (OpenCV's ``imwrite`` and ``VideoWriter``, ``numpy.savez``).
+    Parent folders are created.  The file gets the permissions a plain ``open(path, "w")``
+    would give (``0o666 & ~umask``), not ``mkstemp``'s private 0600.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    suffix = path.suffix if keep_suffix and path.suffix else ".tmp"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-{os.getpid()}-", suffix=suffix, dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())
+    finally:
+        os.close(fd)
+    return Path(tmp)
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike[str], *, durable: bool = False,
+                keep_suffix: bool = False) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; move it onto ``path`` if the block succeeds.
+
+    Parameters
+    ----------
+    path : path-like
+        Final destination.
+    durable : bool
+        Flush the file to disk (``fsync``) before the rename, so that a power cut cannot leave
+        an empty file under the final name (benchmark results; recordings need not).
+    keep_suffix : bool
+        The temporary name ends with ``path``'s suffix (see :func:`temp_sibling`).
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary file to write (it exists and is empty; writers may truncate it or write a
+        new file under the same name).
+
+    Notes
+    -----
+    On any exception (including ``KeyboardInterrupt``) the temporary file is deleted and the
+    exception propagates; ``path`` is untouched.
+    """
+    tmp = temp_sibling(path, keep_suffix=keep_suffix)
+    try:
+        yield tmp
+        if durable:
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str, *, durable: bool = False) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; returns the path."""
+    with atomic_path(path, durable=durable) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+def atomic_write_json(path: str | os.PathLike[str], obj: Any, *, indent: int = 1,
+                      allow_nan: bool = False, durable: bool = False) -> Path:
+    """Write ``obj`` as JSON to ``path`` atomically; returns the path.
+
+    ``allow_nan=False`` by default: NaN and infinity are not JSON, and a reader in another
+    language would refuse the file.
+    """
+    text = json.dumps(obj, indent=indent, allow_nan=allow_nan) + "\n"
+    return atomic_write_text(path, text, durable=durable)
+
+
+def replace_folder(tmp: str | os.PathLike[str], folder: str | os.PathLike[str]) -> Path:
+    """Move the finished folder ``tmp`` onto ``folder``, replacing an old one.
+
+    The old folder is first moved aside (``.{name}.{random}.old``) and deleted only after the
+    new one is in place; if the move fails, the old folder is put back.
+    """
+    tmp, folder = Path(tmp), Path(folder)
+    old = None
+    if folder.exists():
+        old = folder.with_name(f".{folder.name}.{uuid.uuid4().hex[:12]}.old")
+        os.replace(folder, old)
+    try:
+        os.replace(tmp, folder)
+    except BaseException:
+        if old is not None:
+            os.replace(old, folder)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return folder
+
+
+def file_digest(path: str | os.PathLike[str], algorithm: str = "sha256") -> str:
+    """Hex digest of a file's bytes (:func:`hashlib.file_digest`, read in blocks)."""
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, algorithm).hexdigest()
+
+
+def remove_temps(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files a killed writer left in ``folder``; returns what was removed."""
+    removed = []
+    for p in Path(folder).iterdir():
+        if is_temp_name(p.name) and p.is_file():
+            with suppress(FileNotFoundError):
+                p.unlink()
+                removed.append(p)
+    return removed
