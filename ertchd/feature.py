@@ -29,6 +29,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import butter, sosfiltfilt
 
+from ertchd.robot import pitch_yaw_from_direction  # the one convention (re-exported)
+
 __all__ = [
     "FEATURE_COLUMNS",
     "N_POINTS",
@@ -46,35 +48,6 @@ FEATURE_COLUMNS: tuple[str, ...] = ("x", "y", "z", "pitch", "yaw")
 """Column names of a feature trajectory (positions in m, angles in rad)."""
 N_POINTS = 101
 """Number of points of a resampled trajectory (the paper's N)."""
-
-
-def pitch_yaw_from_direction(d: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Pitch and yaw of a pointing direction.
-
-    Parameters
-    ----------
-    d : array_like, shape (..., 3)
-        Direction vectors (need not be unit length).
-
-    Returns
-    -------
-    pitch : ndarray, shape (...,)
-        ``atan2(-d_z, hypot(d_x, d_y))`` in [-pi/2, pi/2]; positive points downward.
-    yaw : ndarray, shape (...,)
-        ``atan2(d_y, d_x)`` in (-pi, pi]; azimuth about +z.
-
-    Notes
-    -----
-    Inverse of the approach axis ``d = (cos p cos y, cos p sin y, -sin p)`` of
-    ``R = Rz(yaw) Ry(pi/2 + pitch) Rz(roll)``. A zero vector gives (0, 0); yaw is undefined
-    (and returned as atan2 of the tiny horizontal part) for vertical directions.
-    """
-    d = np.asarray(d, dtype=float)
-    if d.shape[-1:] != (3,):
-        raise ValueError(f"directions must have shape (..., 3), got {d.shape}")
-    pitch = np.arctan2(0.0 - d[..., 2], np.hypot(d[..., 0], d[..., 1]))  # no -0.0
-    yaw = np.arctan2(d[..., 1], d[..., 0])
-    return pitch, yaw
 
 
 def hand_pose_from_elbow_wrist(elbow: ArrayLike, wrist: ArrayLike) -> NDArray[np.float64]:

@@ -66,6 +66,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ertchd.robot import direction_from_pitch_yaw, pitch_yaw_from_direction
+
 __all__ = [
     "GRASP_ALONG_RANGE",
     "GRASP_LATERAL_MAX",
@@ -164,21 +166,6 @@ class ArmDimensions:
         """Smallest shoulder–wrist distance (at ``max_flexion``)."""
         a, b = self.upper_arm, self.forearm
         return float(np.sqrt(a * a + b * b - 2 * a * b * np.cos(np.pi - self.max_flexion)))
-
-
-def direction_from_pitch_yaw(pitch: np.ndarray | float, yaw: np.ndarray | float) -> np.ndarray:
-    """Unit hand direction(s), shape (..., 3), from pitch and yaw (rad)."""
-    p = np.asarray(pitch, dtype=float)
-    y = np.asarray(yaw, dtype=float)
-    return np.stack([np.cos(p) * np.cos(y), np.cos(p) * np.sin(y), -np.sin(p)], axis=-1)
-
-
-def pitch_yaw_from_direction(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pitch and yaw (rad), shape (...,), of direction vector(s) ``d``, shape (..., 3)."""
-    d = np.asarray(d, dtype=float)
-    pitch = np.arctan2(-d[..., 2], np.hypot(d[..., 0], d[..., 1]))
-    yaw = np.arctan2(d[..., 1], d[..., 0])
-    return pitch, yaw
 
 
 def pitch_yaw(elbow: np.ndarray, wrist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

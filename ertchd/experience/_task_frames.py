@@ -71,7 +71,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ertchd.robot import pose_from_position_pitch_yaw
+from ertchd.robot import direction_from_pitch_yaw, pose_from_position_pitch_yaw
 from ertchd.world import TASK_NAMES, TaskDef, Via, get_task
 from ertchd.world._problems import tcp_pose
 
@@ -82,10 +82,6 @@ of an adult hand (see the module docstring for its origin and how to measure it)
 # Tool pitch minus tracked forearm pitch per task: the box is placed with the forearm at
 # 1.1 rad (≈ 63°) and the gripper straight down (π/2); see the module docstring.
 _PITCH_OFFSET = {"shelf_pick": 0.0, "box_place": np.pi / 2 - 1.1, "hook_hang": 0.0}
-
-
-def _direction(pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    return np.stack([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), -np.sin(pitch)], -1)
 
 
 @dataclass(frozen=True)
@@ -108,13 +104,13 @@ class TaskFrame:
         f = np.asarray(feature, dtype=float)
         if f.ndim != 2 or f.shape[1] != 5:
             raise ValueError(f"feature must have shape (N, 5), got {f.shape}")
-        tcp = f[:, :3] + GRASP_FROM_WRIST * _direction(f[:, 3], f[:, 4])
+        tcp = f[:, :3] + GRASP_FROM_WRIST * direction_from_pitch_yaw(f[:, 3], f[:, 4])
         return pose_from_position_pitch_yaw(tcp, f[:, 3] + self.pitch_offset, f[:, 4])
 
     def feature_from_via(self, via: Via) -> np.ndarray:
         """The human feature (5,) that maps to the robot's via pose."""
         pitch_h = via.pitch - self.pitch_offset
-        wrist = np.asarray(via.position) - GRASP_FROM_WRIST * _direction(np.asarray(pitch_h),
+        wrist = np.asarray(via.position) - GRASP_FROM_WRIST * direction_from_pitch_yaw(np.asarray(pitch_h),
                                                                          np.asarray(via.yaw))
         return np.array([*wrist, pitch_h, via.yaw])
 

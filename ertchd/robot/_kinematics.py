@@ -292,6 +292,49 @@ def within_limits(q: np.ndarray, tol: float = 0.0) -> np.ndarray:
     return np.all((q >= lo) & (q <= hi), axis=-1) & np.all(np.isfinite(q), axis=-1)
 
 
+def direction_from_pitch_yaw(pitch: np.ndarray | float, yaw: np.ndarray | float) -> np.ndarray:
+    """Unit pointing direction(s), shape (..., 3), of pitch and yaw (rad), shape (...,).
+
+    ``d = (cos p cos y, cos p sin y, -sin p)``: pitch > 0 points downward, yaw is the azimuth
+    about +z; the inverse is :func:`pitch_yaw_from_direction`.
+    """
+    p = np.asarray(pitch, dtype=float)
+    y = np.asarray(yaw, dtype=float)
+    return np.stack([np.cos(p) * np.cos(y), np.cos(p) * np.sin(y), -np.sin(p)], axis=-1)
+
+
+def pitch_yaw_from_direction(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pitch and yaw of a pointing direction.
+
+    Parameters
+    ----------
+    d : array_like, shape (..., 3)
+        Direction vectors (need not be unit length).
+
+    Returns
+    -------
+    pitch : ndarray, shape (...,)
+        ``atan2(-d_z, hypot(d_x, d_y))`` in [-pi/2, pi/2]; positive points downward.
+    yaw : ndarray, shape (...,)
+        ``atan2(d_y, d_x)`` in (-pi, pi]; azimuth about +z.
+
+    Notes
+    -----
+    Inverse of :func:`direction_from_pitch_yaw`: the approach axis
+    ``d = (cos p cos y, cos p sin y, -sin p)`` of ``R = Rz(yaw) Ry(pi/2 + pitch) Rz(roll)``
+    (:func:`pose_from_position_pitch_yaw`).  The one pitch/yaw convention of the library: the
+    feature (hand from elbow→wrist), the demonstrator and the TCP poses all use it.  A zero
+    vector gives (0, 0); yaw is undefined (returned as atan2 of the tiny horizontal part) for
+    vertical directions.
+    """
+    d = np.asarray(d, dtype=float)
+    if d.shape[-1:] != (3,):
+        raise ValueError(f"directions must have shape (..., 3), got {d.shape}")
+    pitch = np.arctan2(0.0 - d[..., 2], np.hypot(d[..., 0], d[..., 1]))  # no -0.0
+    yaw = np.arctan2(d[..., 1], d[..., 0])
+    return pitch, yaw
+
+
 def pose_from_position_pitch_yaw(
     position: np.ndarray, pitch: np.ndarray, yaw: np.ndarray, roll: np.ndarray | float = 0.0
 ) -> np.ndarray:
@@ -329,5 +372,4 @@ def pose_from_position_pitch_yaw(
 
 def pitch_yaw_from_pose(tcp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Inverse of :func:`pose_from_position_pitch_yaw` for the approach axis: (pitch, yaw)."""
-    d = np.asarray(tcp)[..., :3, 2]
-    return np.arctan2(-d[..., 2], np.hypot(d[..., 0], d[..., 1])), np.arctan2(d[..., 1], d[..., 0])
+    return pitch_yaw_from_direction(np.asarray(tcp)[..., :3, 2])
