@@ -217,3 +217,11 @@ def test_scene_body_keeps_every_shape():
                 pb.resetBasePositionAndOrientation(probe, s.position, (0, 0, 0, 1), physicsClientId=cid)
                 pts = pb.getClosestPoints(probe, w.obstacles, 0.0, physicsClientId=cid)
                 assert any(p[8] < 0 for p in pts), (task, s.name)
+
+
+def test_failed_pybullet_connect_is_a_clear_error(monkeypatch):
+    from ertchd.world import _pb
+
+    monkeypatch.setattr(_pb.pb, "connect", lambda *a, **k: -1)
+    with pytest.raises(RuntimeError, match="could not create a physics client"):
+        World(get_task("box_place").scene)

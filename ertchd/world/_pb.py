@@ -33,3 +33,17 @@ def _import_quietly():  # noqa: ANN202 - returns the pybullet module
 
 
 pb = _import_quietly()
+
+
+def connect_direct() -> int:
+    """A new PyBullet physics client without a GUI; its id.
+
+    ``pybullet.connect`` returns -1 instead of raising when no client can be made (the process
+    is out of memory or file descriptors, or hit PyBullet's limit of clients), and every later
+    call then fails with the unhelpful "Not connected to physics server".  Raise here instead.
+    """
+    cid = pb.connect(pb.DIRECT)
+    if cid < 0:
+        raise RuntimeError("PyBullet could not create a physics client (out of memory or of client "
+                           "slots?); close other Worlds or run fewer workers")
+    return cid

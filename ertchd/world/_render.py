@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ertchd._io import atomic_path
-from ertchd.world._pb import pb
+from ertchd.world._pb import connect_direct, pb
 from ertchd.world._spec import SceneSpec
 from ertchd.world._world import robot_urdf_with_held_object
 
@@ -45,7 +45,7 @@ def render_scene(scene: SceneSpec, configurations: list[np.ndarray], path: Path,
     """
     import cv2  # imported here: only rendering needs OpenCV
 
-    cid = pb.connect(pb.DIRECT)
+    cid = connect_direct()
     try:
         _add_visuals(cid, scene)
         with tempfile.TemporaryDirectory(prefix="ertchd-render-") as tmp:

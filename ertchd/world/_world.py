@@ -52,7 +52,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ertchd.robot import A2, D4, D6, JOINT_LIMITS, LINK_NAMES, TOOL_LENGTH, urdf_text
-from ertchd.world._pb import pb
+from ertchd.world._pb import connect_direct, pb
 from ertchd.world._spec import SceneSpec, Shape
 
 # PyBullet link indices (base_link is -1).
@@ -265,7 +265,7 @@ class World:
         self.resolution = float(resolution)
         self.margin = margin
         self.counters = CheckCounters()
-        self._client = pb.connect(pb.DIRECT)
+        self._client = connect_direct()
         try:
             self._build()
         except Exception:
@@ -762,7 +762,7 @@ def held_object_clearance(scene: SceneSpec, tcp_poses: np.ndarray) -> np.ndarray
     tcp_poses = np.asarray(tcp_poses, dtype=float)
     if tcp_poses.ndim != 3 or tcp_poses.shape[1:] != (4, 4) or not np.all(np.isfinite(tcp_poses)):
         raise ValueError(f"TCP poses must be a finite (n, 4, 4) array, got {tcp_poses.shape}")
-    cid = pb.connect(pb.DIRECT)
+    cid = connect_direct()
     try:
         obstacles = create_scene_body(cid, scene)
         held = SceneSpec("held", scene.task, scene.held_object.shapes)
