@@ -27,6 +27,7 @@ from ertchd.bench import (
     write_logs,
     write_report,
 )
+from ertchd.bench._arena import STATUS_TO_OMPL
 
 PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect")
 RATE = {"ERTC-HD": 0.95, "ERTC-RRTC": 0.8, "GMR-RRT": 0.5, "RRT-Connect": 0.2, "OMPL-RRTConnect": 0.2}
@@ -270,21 +271,25 @@ def test_arena_db_schema_and_counts(table, tmp_path):
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 5
 
 
-def test_ompl_parser_reads_our_logs_into_the_same_runs(table, tmp_path):
-    tools = pytest.importorskip("ompl.tools")
-    logs = write_logs(tmp_path, table, {"seed": 0})
-    parsed = tmp_path / "parsed.db"
-    tools.readBenchmarkLog(str(parsed), [str(p) for p in logs], False)
-    direct = write_arena_db(tmp_path / "direct.db", table, {"seed": 0})
-    q = (
-        "SELECT e.name, p.name, r.problem_index, r.repeat, r.seed, r.status, r.solved, r.correct_solution, "
-        "r.time, r.state_checks, r.path_valid, r.solution_length FROM runs r JOIN experiments e ON "
-        "r.experimentid = e.id JOIN plannerConfigs p ON r.plannerid = p.id"
-    )
-    with sqlite3.connect(parsed) as a, sqlite3.connect(direct) as b:
-        ra, rb = sorted(a.execute(q).fetchall()), sorted(b.execute(q).fetchall())
-    assert len(ra) == table.height
-    assert ra == rb
+def test_arena_runs_are_the_trial_rows(table, tmp_path):
+    """OMPL's reader (write_arena_db) puts every trial row into ``runs`` with its values."""
+    db = write_arena_db(tmp_path / "arena.db", table, {"seed": 0})
+    q = ("SELECT e.name, p.name, r.problem_index, r.repeat, r.seed, r.status, r.solved, r.time, "
+         "r.state_checks, r.path_valid, r.solution_length FROM runs r JOIN experiments e ON "
+         "r.experimentid = e.id JOIN plannerConfigs p ON r.plannerid = p.id")
+    with sqlite3.connect(db) as conn:
+        got = sorted(conn.execute(q).fetchall(), key=lambda r: r[:5])
+    want = sorted(((f"{r['task']}-{r['condition']}", r["planner"], r["problem_index"], r["repeat"],
+                    r["seed"], STATUS_TO_OMPL[r["status"]], int(r["solved"]), r["time_s"],
+                    r["state_checks"], None if r["path_valid"] is None else int(r["path_valid"]),
+                    r["path_length"] if r["solved"] else None)
+                   for r in table.to_dicts()), key=lambda r: r[:5])
+    assert len(got) == table.height
+    for g, w in zip(got, want, strict=True):
+        assert g[:7] == w[:7] and g[8:10] == w[8:10]
+        assert g[7] == pytest.approx(w[7], rel=1e-12)
+        assert (g[10] is None) == (w[10] is None) and (w[10] is None or g[10] == pytest.approx(w[10]))
+    assert not [p for p in tmp_path.iterdir() if p.name != "arena.db"]  # no logs or temp left
 
 
 def _png_size(path):

@@ -2,9 +2,9 @@
 
 Both follow OMPL (``ompl::tools::Benchmark::saveResultsToStream`` and
 ``ompl_benchmark_statistics.py``): one *experiment* per task x condition, one *planner* entry
-per planner, one *run* per trial (problems x repeats runs per planner). The database is written
-directly (no log round trip) with the script's schema: tables ``experiments``,
-``plannerConfigs``, ``enums``, ``runs``, ``progress`` and the views
+per planner, one *run* per trial (problems x repeats runs per planner). The database is made
+from the logs by OMPL's own reader (``ompl.tools.readBenchmarkLog``, ``computeViews``): tables
+``experiments``, ``plannerConfigs``, ``enums``, ``runs``, ``progress`` and the views
 ``bestPlannerConfigsPerExperiment`` / ``bestPlannerConfigs`` that Planner Arena reads.
 
 Run properties (log name -> ``runs`` column): OMPL's ``time REAL``, ``memory REAL``,
@@ -22,10 +22,12 @@ the Parquet table), FAILURE -> "Abort" (8).
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import io
 import math
 import os
-import sqlite3
+import tempfile
 from collections.abc import Callable, Mapping
 from importlib import metadata
 from pathlib import Path
@@ -98,12 +100,6 @@ RUN_PROPERTIES: tuple[tuple[str, Callable[[Mapping[str, Any]], Any]], ...] = tup
 )
 
 
-def _column(prop: str) -> tuple[str, str]:
-    """``"solution length REAL"`` -> ``("solution_length", "REAL")`` as the statistics script does."""
-    parts = prop.split()
-    return "_".join(parts[:-1]), parts[-1]
-
-
 def _value(v: Any) -> str:
     if v is None:
         return ""
@@ -112,14 +108,6 @@ def _value(v: Any) -> str:
     if isinstance(v, float):
         return "" if not math.isfinite(v) else repr(v)
     return str(v)
-
-
-def _sql_value(v: Any) -> Any:
-    if isinstance(v, bool):
-        return int(v)
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
 
 
 def experiment_name(task: str, condition: str) -> str:
@@ -251,118 +239,28 @@ def write_logs(
     return out
 
 
-_SCHEMA_SQL = """
-CREATE TABLE IF NOT EXISTS experiments
-    (id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512), totaltime REAL, timelimit REAL,
-     memorylimit REAL, runcount INTEGER, version VARCHAR(128), hostname VARCHAR(1024), cpuinfo TEXT,
-     date DATETIME, seed VARCHAR(24), setup TEXT);
-CREATE TABLE IF NOT EXISTS plannerConfigs
-    (id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512) NOT NULL, settings TEXT);
-CREATE TABLE IF NOT EXISTS enums
-    (name VARCHAR(512), value INTEGER, description TEXT, PRIMARY KEY (name, value));
-CREATE TABLE IF NOT EXISTS runs
-    (id INTEGER PRIMARY KEY AUTOINCREMENT, experimentid INTEGER, plannerid INTEGER,
-     FOREIGN KEY (experimentid) REFERENCES experiments(id) ON DELETE CASCADE,
-     FOREIGN KEY (plannerid) REFERENCES plannerConfigs(id) ON DELETE CASCADE);
-CREATE TABLE IF NOT EXISTS progress
-    (runid INTEGER, time REAL, PRIMARY KEY (runid, time),
-     FOREIGN KEY (runid) REFERENCES runs(id) ON DELETE CASCADE);
-"""
-
-_BASE_RUNS = """SELECT plannerid, plannerConfigs.name AS plannerName, experimentid, solved, time AS total_time
-    FROM plannerConfigs INNER JOIN experiments INNER JOIN runs
-    ON plannerConfigs.id = runs.plannerid AND experiments.id = runs.experimentid"""
-
-_VIEWS_SQL = f"""
-CREATE VIEW bestPlannerConfigsPerExperiment AS
-    SELECT plannerid, experimentid, MIN(avg_solved) AS avg_solved, avg_total_time FROM
-    (SELECT plannerid, plannerName, experimentid, AVG(solved) AS avg_solved, AVG(total_time) AS avg_total_time
-     FROM ({_BASE_RUNS}) GROUP BY plannerid, experimentid)
-    GROUP BY plannerName, experimentid ORDER BY avg_solved DESC, avg_total_time ASC;
-CREATE VIEW bestPlannerConfigs AS
-    SELECT plannerid, MIN(avg_solved) AS avg_solved, avg_total_time FROM
-    (SELECT plannerid, plannerName, AVG(solved) AS avg_solved, AVG(total_time) AS avg_total_time
-     FROM ({_BASE_RUNS}) GROUP BY plannerid)
-    GROUP BY plannerName ORDER BY avg_solved DESC, avg_total_time ASC;
-"""
-
-
 def write_arena_db(
     path: str | os.PathLike[str], table: pl.DataFrame, meta: Mapping[str, Any] | None = None
 ) -> Path:
     """Write the Planner Arena database of ``table`` to ``path`` atomically (replacing it).
 
-    One ``experiments`` row per task x condition (with the experiment properties task,
-    condition, profile, problems, repeats as extra columns), one ``plannerConfigs`` row per
-    planner and settings, one ``runs`` row per trial with the columns of `RUN_PROPERTIES`,
-    the ``status`` enum, an empty ``progress`` table and Planner Arena's two views.
+    The database is OMPL's own: the benchmark logs of :func:`write_logs` are read by
+    ``ompl.tools.readBenchmarkLog`` and Planner Arena's views made by ``computeViews`` — what
+    ``ompl_benchmark_statistics.py -d arena.db *.log`` does — so the schema is never a second,
+    hand-written copy.  One ``experiments`` row per task x condition (with the experiment
+    properties task, condition, profile, problems, repeats as extra columns), one
+    ``plannerConfigs`` row per planner and settings, one ``runs`` row per trial with the
+    columns of `RUN_PROPERTIES`, the ``status`` enum, an empty ``progress`` table and the two
+    views ``bestPlannerConfigsPerExperiment`` / ``bestPlannerConfigs``.
     """
-    meta = meta or {}
+    from ompl.tools import computeViews, readBenchmarkLog  # OMPL's Python bindings: heavy import
+
     target = Path(path)
-    with atomic_path(target) as tmp:
-        conn = sqlite3.connect(tmp)
-        try:
-            c = conn.cursor()
-            c.execute("PRAGMA foreign_keys = ON")
-            c.executescript(_SCHEMA_SQL)
-            c.executemany(
-                "INSERT INTO enums VALUES (?, ?, ?)",
-                [("status", i, d) for i, d in enumerate(OMPL_STATUS_NAMES)],
-            )
-            cols = [_column(p) for p, _ in RUN_PROPERTIES]
-            for name, typ in cols:
-                c.execute(f"ALTER TABLE runs ADD {name} {typ}")
-            exp_cols_added: set[str] = set()
-            planner_ids: dict[tuple[str, str], int] = {}
-            insert_run = (
-                f"INSERT INTO runs (experimentid, plannerid, {', '.join(n for n, _ in cols)}) "
-                f"VALUES ({', '.join('?' * (len(cols) + 2))})"
-            )
-            for task, cond in _cells(table):
-                cell = table.filter((pl.col("task") == task) & (pl.col("condition") == cond)).sort("key")
-                exp = _experiment(cell, task, cond, meta)
-                props = {}
-                for k, v in exp["properties"].items():
-                    name, typ = _column(k)
-                    if name not in exp_cols_added:
-                        c.execute(f"ALTER TABLE experiments ADD {name} {typ}")
-                        exp_cols_added.add(name)
-                    props[name] = v
-                names = [
-                    "name",
-                    "totaltime",
-                    "timelimit",
-                    "memorylimit",
-                    "runcount",
-                    "version",
-                    "hostname",
-                    "cpuinfo",
-                    "date",
-                    "seed",
-                    "setup",
-                    *props,
-                ]
-                values = [exp[n] for n in names[:11]] + list(props.values())
-                c.execute(
-                    f"INSERT INTO experiments ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})",
-                    values,
-                )
-                exp_id = c.lastrowid
-                for planner in _planners(cell):
-                    settings = "".join(f"{k} = {v}\n;" for k, v in _settings(meta, planner).items())
-                    pid = planner_ids.get((planner, settings))
-                    if pid is None:
-                        c.execute(
-                            "INSERT INTO plannerConfigs (name, settings) VALUES (?, ?)", (planner, settings)
-                        )
-                        pid = planner_ids[(planner, settings)] = int(c.lastrowid)
-                    rows = cell.filter(pl.col("planner") == planner).to_dicts()
-                    c.executemany(
-                        insert_run,
-                        [[exp_id, pid, *(_sql_value(f(r)) for _, f in RUN_PROPERTIES)] for r in rows],
-                    )
-            c.executescript(_VIEWS_SQL)
-            conn.commit()
-        finally:
-            conn.close()
+    with tempfile.TemporaryDirectory(prefix=".arena-", dir=target.parent) as logs_dir:
+        logs = write_logs(logs_dir, table, meta)
+        with atomic_path(target) as tmp:
+            tmp.unlink()  # the reader creates the database; an empty file is no SQLite database
+            with contextlib.redirect_stdout(io.StringIO()):  # the reader prints one line per log
+                readBenchmarkLog(str(tmp), [str(f) for f in logs], False)
+                computeViews(str(tmp), False)
     return target
