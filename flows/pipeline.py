@@ -258,10 +258,8 @@ def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> Fil
     for t in tasks:
         problem = ex.problem(t, "condition2", 0)
         planner = ex.planner("ERTC-HD", t, "condition2")
-        with World(problem.scene) as world:
-            auditor = PathAuditor(problem.scene)
+        with World(problem.scene) as world, PathAuditor(problem.scene) as auditor:
             res = planner.solve(planner_problem(problem, world, auditor), 60.0, seed)
-            auditor.close()
         summary[t] = {"status": res.status.name, "time_s": res.planning_time, "path_valid": res.path_valid}
         if res.path is not None:
             write_plan_recording(problem.scene, res.path, out, f"plan-{t}", f"plan_{t}",

@@ -132,15 +132,13 @@ def test_no_path_within_the_time_limit_exits_3(box, tmp_path):
 def test_a_path_that_fails_the_recheck_exits_4(box, tmp_path, monkeypatch):
     """A planner whose path goes straight through the box: the auditor must refuse it."""
     from ertchd.bench import _plan as plan_module
-    from ertchd.planners import PlanStatus
-    from ertchd.planners._problem import Outcome, run_planner
+    from ertchd.planners import Outcome, Planner, PlanStatus
 
-    class StraightLine:
+    class StraightLine(Planner):
         name = "straight-line"
 
-        def solve(self, problem, time_limit, seed=0):
-            return run_planner(self.name, problem, time_limit, seed, lambda pr, c, r, d: Outcome(
-                PlanStatus.EXACT, path=np.array([pr.start, pr.goal])))
+        def _solve(self, problem, checker, rng, deadline):
+            return Outcome(PlanStatus.EXACT, path=np.array([problem.start, problem.goal]))
 
     monkeypatch.setattr(plan_module, "_make_planner", lambda *a: (StraightLine(), None))
     out = tmp_path / "q"

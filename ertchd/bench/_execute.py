@@ -204,11 +204,8 @@ class TrialExecutor:
             raise ValueError(f"trial {spec.key}: problem #{spec.problem_index} is {problem.id}, "
                              f"not {spec.problem_id} (different problem seed?)")
         planner = self.planner(spec.planner, spec.task, spec.condition)
-        with World(problem.scene, fast=self.context.fast_checker) as world:
-            auditor = PathAuditor(problem.scene)
-            try:
-                result = planner.solve(planner_problem(problem, world, auditor), spec.time_limit,
-                                       spec.seed)
-            finally:
-                auditor.close()
+        with (World(problem.scene, fast=self.context.fast_checker) as world,
+              PathAuditor(problem.scene) as auditor):
+            result = planner.solve(planner_problem(problem, world, auditor), spec.time_limit,
+                                   spec.seed)
             return measures_from_result(result, world.counters.states, world.counters.motions)

@@ -389,14 +389,11 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
             raise PlanQueryError(f"the goal configuration is in collision "
                                  f"({_contacts_text(world, q_goal)}); give a collision-free goal")
         world.counters.reset()  # count the planner's checks only
-        auditor = PathAuditor(spec)
-        try:
+        with PathAuditor(spec) as auditor:
             problem = Problem(JointSpace(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]), q_start, q_goal,
                               world, world, name=f"{tdef.name}/query", recheck_validity=auditor,
                               recheck_motion=auditor)
             res = planner_obj.solve(problem, limit, int(seed))
-        finally:
-            auditor.close()
         counters = {"states": world.counters.states, "motions": world.counters.motions,
                     "fast": world.counters.fast, "fallback": world.counters.fallback}
     if res.status is PlanStatus.INVALID_INPUT:  # the checks above should have caught it

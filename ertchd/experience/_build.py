@@ -213,12 +213,10 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
             if len(paths) >= n or left() <= 0:
                 break
             report.attempts += 1
-            with World(p.scene) as world:
-                auditor = PathAuditor(p.scene)
+            with World(p.scene) as world, PathAuditor(p.scene) as auditor:
                 res = RRTConnect().solve(planner_problem(p, world, auditor), min(time_limit, left()),
                                          seed=stream_seed(seed, "planner/rrtc-training", task,
                                                           report.attempts))
-                auditor.close()
             report.times.append(res.planning_time)
             if not (res.solved and res.path_valid):
                 report.failures += 1

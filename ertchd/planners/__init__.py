@@ -1,8 +1,10 @@
 """Planning core: joint space, problems/results, RRT-Connect, ERTC, GMR-RRT and OMPL peers.
 
 Planners only see two checker protocols (`StateValidityChecker.is_valid`,
-`MotionValidator.check_motion`); they never touch the simulator. Every planner has
-``name`` and ``solve(problem, time_limit, seed) -> PlanResult``.
+`MotionValidator.check_motion`, in `._protocols`); they never touch the simulator or the
+robot. Every planner subclasses `Planner` (`._base`): one ``solve(problem, time_limit, seed)
+-> PlanResult`` with the time limit, input checks, timing and re-check, and a core
+``_solve`` per planner.
 
 Example
 -------
@@ -17,22 +19,13 @@ Example
 True
 """
 
+from ._base import Outcome, Planner
 from ._ertc import ERTC, map_experience, select_experience
 from ._gmr import GaussianMixtureRegression
 from ._gmrrrt import GMRRRT
 from ._ompl import OMPL_STATUS_MAP, OMPLPlanner
-from ._problem import (
-    CheckCounts,
-    CountingChecker,
-    ExperienceSet,
-    MotionValidator,
-    Planner,
-    PlanResult,
-    PlanStatus,
-    Problem,
-    StateValidityChecker,
-    check_time_limit,
-)
+from ._problem import ExperienceSet, PlanResult, PlanStatus, Problem, check_time_limit
+from ._protocols import CheckCounts, CountingChecker, MotionValidator, StateValidityChecker
 from ._rrtconnect import RRTConnect, default_range
 from ._space import JointSpace
 from ._validate import PathValidation, validate_path
@@ -48,6 +41,7 @@ __all__ = [
     "JointSpace",
     "MotionValidator",
     "OMPLPlanner",
+    "Outcome",
     "PathValidation",
     "PlanResult",
     "PlanStatus",

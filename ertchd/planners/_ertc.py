@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._problem import CountingChecker, Outcome, PlanResult, PlanStatus, Problem, run_planner
+from ._base import Outcome, Planner
+from ._problem import PlanStatus, Problem
+from ._protocols import CountingChecker
 from ._space import JointSpace
 from ._tree import NodeBuffer
 
@@ -167,7 +169,7 @@ class _ExperienceTree(NodeBuffer):
         return min(i, n - 1)
 
 
-class ERTC:
+class ERTC(Planner):
     """Experience-driven Random Trees Connect, as OMPL's ``ERTConnect`` does it.
 
     Algorithm (``e`` is the selected experience, ``N`` its number of waypoints, a node's
@@ -181,8 +183,9 @@ class ERTC:
        ``enforceBounds`` does. If every consecutive pair passes ``check_motion``, ``e'`` is
        returned as the solution (``info["mapped_returned"] = True``). As in OMPL, the mapped
        experience ``e'`` (not the raw one) is the reference for everything below.
-    3. **Two trees** rooted at the start (phase 0) and the goal (phase N-1), grown in turn.
-       A node is picked with probability proportional to ``1 / (100 * times_selected + 1)``.
+    3. **Two trees** rooted at the start (phase 0) and the goal (phase N-1), grown in turn
+       (one growth step: `_extend_tree`, then `_connect_tree`). A node is picked with
+       probability proportional to ``1 / (100 * times_selected + 1)``.
     4. **Micro-experience.** Target phase ``a_t`` uniform (integer) in
        ``[a_i + min_inc, a_i + max_inc]`` clamped to the far end (mirrored for the goal
        tree), ``min_inc = max(floor(min_frac (N-1)), 1)``,
@@ -253,36 +256,8 @@ class ERTC:
     def __repr__(self) -> str:
         return f"ERTC(radius={self.radius}, min_frac={self.min_frac}, max_frac={self.max_frac})"
 
-    def solve(self, problem: Problem, time_limit: float, seed: int = 0) -> PlanResult:
-        """Plan with the database experience nearest to the query.
-
-        Parameters
-        ----------
-        problem : Problem
-        time_limit : float
-            Seconds (finite, > 0).
-        seed : int, optional
-            Seed for ``np.random.default_rng``.
-
-        Returns
-        -------
-        PlanResult
-            ``path`` of shape (k, n); see the class notes for ``info``.
-
-        Raises
-        ------
-        ValueError
-            For a zero, negative or NaN ``time_limit``.
-        """
-        return run_planner(self.name, problem, time_limit, seed, self._core)
-
-    def _core(
-        self,
-        problem: Problem,
-        checker: CountingChecker,
-        rng: np.random.Generator,
-        deadline: float,
-    ) -> Outcome:
+    def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
+               deadline: float) -> Outcome:
         space = problem.space
         db = _database_arrays(self.database, space.dim)
         if isinstance(db, str):
@@ -340,7 +315,8 @@ class ERTC:
         t_start.add_node(problem.start, -1, 0, None)
         t_goal = _ExperienceTree(n)
         t_goal.add_node(problem.goal, -1, last, None)
-        seg_ctx = _SegmentContext(exp, space, checker, deadline, self.radius / max(last, 1))
+        seg_ctx = _SegmentContext(exp, space, checker, deadline, self.radius / max(last, 1),
+                                  min_inc, max_inc)
 
         start_turn = False
         iterations = 0
@@ -349,34 +325,17 @@ class ERTC:
             iterations += 1
             start_turn = not start_turn
             tree, other = (t_start, t_goal) if start_turn else (t_goal, t_start)
-            i = tree.select(rng)
-            tree.bump(i)
-            a_i = int(tree.phase[i])
-            if start_turn:
-                a_t = int(rng.integers(min(a_i + min_inc, last), min(a_i + max_inc, last) + 1))
-                reaches_end = a_t == last
-            else:
-                a_t = int(rng.integers(max(a_i - max_inc, 0), max(a_i - min_inc, 0) + 1))
-                reaches_end = a_t == 0
-            q_i = tree.states[i]
-            if reaches_end:
-                seg = seg_ctx.connect(q_i, a_i, other.states[0], int(other.phase[0]))
-            else:
-                seg = seg_ctx.explore(q_i, a_i, a_t, rng)
-            if seg is None:
+            new, reaches_end = self._extend_tree(tree, other, start_turn, seg_ctx, rng)
+            if new < 0:
                 continue
-            new = tree.add_node(seg[-1], i, a_t, seg)
             if reaches_end:
                 if start_turn:
                     s_node, info["solved_by"] = new, "start_tree"
                 else:
                     g_node, info["solved_by"] = new, "goal_tree"
                 break
-            j = other.nearest(seg[-1])
-            other.bump(j)
-            seg2 = seg_ctx.connect(other.states[j], int(other.phase[j]), seg[-1], a_t)
-            if seg2 is not None:
-                other_new = other.add_node(seg2[-1], j, a_t, seg2)
+            other_new = self._connect_tree(other, tree, new, seg_ctx)
+            if other_new >= 0:
                 s_node, g_node = (new, other_new) if start_turn else (other_new, new)
                 info["solved_by"] = "connect"
                 break
@@ -401,6 +360,47 @@ class ERTC:
         )
 
 
+    def _extend_tree(self, tree: _ExperienceTree, other: _ExperienceTree, start_turn: bool,
+                     seg_ctx: _SegmentContext, rng: np.random.Generator) -> tuple[int, bool]:
+        """Steps 3-5a: one micro-experience from a selected node of ``tree``.
+
+        Returns ``(index of the new node or -1, whether it reached the other root)``.
+        """
+        i = tree.select(rng)
+        tree.bump(i)
+        a_i = int(tree.phase[i])
+        last = seg_ctx.exp.shape[0] - 1
+        min_inc, max_inc = seg_ctx.min_inc, seg_ctx.max_inc
+        if start_turn:
+            a_t = int(rng.integers(min(a_i + min_inc, last), min(a_i + max_inc, last) + 1))
+            reaches_end = a_t == last
+        else:
+            a_t = int(rng.integers(max(a_i - max_inc, 0), max(a_i - min_inc, 0) + 1))
+            reaches_end = a_t == 0
+        q_i = tree.states[i]
+        if reaches_end:
+            seg = seg_ctx.connect(q_i, a_i, other.states[0], int(other.phase[0]))
+        else:
+            seg = seg_ctx.explore(q_i, a_i, a_t, rng)
+        if seg is None:
+            return -1, False
+        return tree.add_node(seg[-1], i, a_t, seg), reaches_end
+
+    @staticmethod
+    def _connect_tree(other: _ExperienceTree, tree: _ExperienceTree, new: int,
+                      seg_ctx: _SegmentContext) -> int:
+        """Step 5b: the node of ``other`` nearest to ``tree``'s node ``new`` tries a morphed
+        segment to it; returns the node added to ``other`` or -1."""
+        q_new = tree.states[new]
+        a_t = int(tree.phase[new])
+        j = other.nearest(q_new)
+        other.bump(j)
+        seg2 = seg_ctx.connect(other.states[j], int(other.phase[j]), q_new, a_t)
+        if seg2 is None:
+            return -1
+        return other.add_node(seg2[-1], j, a_t, seg2)
+
+
 class _SegmentContext:
     """Builds and checks micro-experience segments along the mapped experience ``exp``."""
 
@@ -411,8 +411,12 @@ class _SegmentContext:
         checker: CountingChecker,
         deadline: float,
         radius_per_phase: float,
+        min_inc: int,
+        max_inc: int,
     ) -> None:
         self.exp = exp
+        self.min_inc = min_inc
+        self.max_inc = max_inc
         self.space = space
         self.checker = checker
         self.deadline = deadline

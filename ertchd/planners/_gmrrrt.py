@@ -14,8 +14,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ._base import Outcome, Planner
 from ._gmr import GaussianMixtureRegression, _psd_factor
-from ._problem import CountingChecker, Outcome, PlanResult, PlanStatus, Problem, run_planner
+from ._problem import PlanStatus, Problem
+from ._protocols import CountingChecker
 from ._rrtconnect import check_range, default_range
 from ._tree import NodeBuffer
 
@@ -140,7 +142,7 @@ class GMRSampler:
         return q, redraws, clipped
 
 
-class GMRRRT:
+class GMRRRT(Planner):
     """Single-tree, goal-biased RRT with samples drawn from a GMR model or uniformly.
 
     Only the search for the first solution (no RRT* rewiring), as the ERTC-HD paper uses it
@@ -172,10 +174,13 @@ class GMRRRT:
     (K, n, n)) are computed once per model, and GMR samples are drawn in vectorized batches of
     64 (`GMRSampler`), so a sample costs about as much as a uniform one.
 
-    Tree growth (OMPL's ``RRT``): from the nearest node (Euclidean), one step of at most
-    ``range_`` toward the target, kept when ``check_motion(near, new)`` passes. Solved when the
-    goal itself is added (goal target within ``range_`` of its nearest node, motion valid), as
-    OMPL's ``RRT`` with an exact goal state does.
+    Tree growth (OMPL's ``RRT``; one step is `_extend`): from the nearest node (Euclidean,
+    exact, brute force), one step of at most ``range_`` toward the target, kept when
+    ``check_motion(near, new)`` passes. Solved when the goal itself is added (goal target
+    within ``range_`` of its nearest node, motion valid), as OMPL's ``RRT`` with an exact goal
+    state does. Differences from OMPL's ``RRT``: a target that already is a node is not added
+    again (no zero-length motion check); no approximate solution on timeout (the distance
+    left is in ``info["goal_distance"]``).
 
     Reference (ref. [20], Wang et al., "GMR-RRT*", IEEE T-IV 2022, DOI 10.1109/TIV.2022.3150748).
     Its text was not available to us; only a public re-implementation (github.com/huiyeyue2/
@@ -261,36 +266,25 @@ class GMRRRT:
             self._cache = (key, GMRSampler.from_gmr(self.gmr, self.sampling, self.grid))
         return self._cache[1]
 
-    def solve(self, problem: Problem, time_limit: float, seed: int = 0) -> PlanResult:
-        """Plan from ``problem.start`` to ``problem.goal`` (first solution only).
+    @staticmethod
+    def _extend(tree: NodeBuffer, target: NDArray[np.float64], step: float,
+                checker: CountingChecker) -> tuple[int, bool, bool]:
+        """One RRT step toward ``target``: ``(node, reached the target, node is new)``; node -1
+        when the motion is invalid."""
+        i = tree.nearest(target)
+        near = tree.states[i]
+        diff = target - near
+        d = math.sqrt(float(np.dot(diff, diff)))
+        if d == 0.0:  # the target is already a node: only useful when it is the goal
+            return i, True, False
+        reached = d <= step
+        new = target if reached else near + (step / d) * diff
+        if not checker.check_motion(near, new):
+            return -1, False, False
+        return tree.add(new, i), reached, True
 
-        Parameters
-        ----------
-        problem : Problem
-        time_limit : float
-            Seconds (finite, > 0).
-        seed : int, optional
-            Seed for ``np.random.default_rng``.
-
-        Returns
-        -------
-        PlanResult
-            ``tree_sizes`` is ``(nodes, 0)``; see the class notes for ``info``.
-
-        Raises
-        ------
-        ValueError
-            For a zero, negative or NaN ``time_limit``.
-        """
-        return run_planner(self.name, problem, time_limit, seed, self._core)
-
-    def _core(
-        self,
-        problem: Problem,
-        checker: CountingChecker,
-        rng: np.random.Generator,
-        deadline: float,
-    ) -> Outcome:
+    def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
+               deadline: float) -> Outcome:
         space = problem.space
         n = space.dim
         if not self.gmr.fitted:
@@ -306,10 +300,8 @@ class GMRRRT:
         tree.add(problem.start, -1)
         goal = problem.goal
         lower, upper, span = space.lower, space.upper, space.span
-        check_motion = checker.check_motion
+        extend = self._extend
         clock = time.perf_counter
-        sqrt = math.sqrt
-        dot = np.dot
         goal_bias, bias, batch = self.goal_bias, self.bias, self._BATCH
         samples = [0, 0, 0]
         added = [0, 0, 0]
@@ -333,19 +325,10 @@ class GMRRRT:
             else:
                 source, target = _UNIFORM, lower + span * rng.random(n)
             samples[source] += 1
-            i = tree.nearest(target)
-            near = tree.states[i]
-            diff = target - near
-            d = sqrt(float(dot(diff, diff)))
-            if d == 0.0:  # the target is already a node: only useful when it is the goal
-                j, reached = i, True
-            else:
-                reached = d <= step
-                new = target if reached else near + (step / d) * diff
-                if not check_motion(near, new):
-                    continue
-                j = tree.add(new, i)
-                added[source] += 1
+            j, reached, is_new = extend(tree, target, step, checker)
+            if j < 0:
+                continue
+            added[source] += is_new
             if reached and source == _GOAL:
                 solved_at = j
                 break

@@ -1,4 +1,22 @@
-"""OMPL geometric planners (``ompl`` 2.0.1 PyPI wheel, nanobind bindings) as peers."""
+"""OMPL geometric planners (``ompl`` 2.0.1 PyPI wheel, nanobind bindings) as peers.
+
+The planner is OMPL's own; this module only sets it up behind `Planner.solve`:
+
+1. seed OMPL's global generator (``ompl.util.RNG.setSeed``) with a seed drawn from the
+   query's generator;
+2. build ``RealVectorStateSpace(n)`` with the problem's joint limits and a
+   ``SpaceInformation`` whose validity checker forwards to the counting checker's
+   ``is_valid`` and whose motion validator forwards to its ``check_motion`` (or OMPL's own
+   ``DiscreteMotionValidator`` with ``motion_validator=False``);
+3. start and goal states, a ``ProblemDefinition``, the planner with ``range_`` and ``params``;
+4. ``planner.solve`` with the time left after the input checks and this setup;
+5. map OMPL's status (`OMPL_STATUS_MAP`), read the path (consecutive duplicates removed) and
+   the tree sizes from OMPL's planner data (reading them is bookkeeping, not planning time).
+
+Deliberate differences from using OMPL directly: an approximate solution is reported as
+``TIMEOUT`` (its path in ``info["approximate_path"]``); the meeting state RRTConnect lists
+twice appears once; no path simplification; ``iterations`` is -1 (not exposed).
+"""
 
 from __future__ import annotations
 
@@ -11,7 +29,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._problem import CountingChecker, Outcome, PlanResult, PlanStatus, Problem, run_planner
+from ._base import Outcome, Planner
+from ._problem import PlanStatus, Problem
+from ._protocols import CountingChecker
 from ._rrtconnect import check_range
 
 __all__ = ["OMPLPlanner", "OMPL_STATUS_MAP"]
@@ -81,7 +101,7 @@ def _setter_name(key: str) -> str:
     return "set" + camel
 
 
-class OMPLPlanner:
+class OMPLPlanner(Planner):
     """An OMPL geometric planner behind the same ``solve`` interface as ours.
 
     Builds an ``ompl.base.RealVectorStateSpace(n)`` with the problem's joint limits, a
@@ -169,36 +189,8 @@ class OMPLPlanner:
             f"OMPLPlanner({self.planner!r}, range_={self.range_!r}, motion_validator={self.motion_validator})"
         )
 
-    def solve(self, problem: Problem, time_limit: float, seed: int = 0) -> PlanResult:
-        """Plan with OMPL for at most ``time_limit`` seconds.
-
-        Parameters
-        ----------
-        problem : Problem
-        time_limit : float
-            Seconds (finite, > 0); OMPL gets what is left after our input checks.
-        seed : int, optional
-
-        Returns
-        -------
-        PlanResult
-            ``tree_sizes`` from OMPL's planner data (vertices tagged 1 / 2 for bidirectional
-            planners, otherwise ``(vertices, 0)``); ``iterations`` is -1.
-
-        Raises
-        ------
-        ValueError
-            For a zero, negative or NaN ``time_limit``.
-        """
-        return run_planner(self.name, problem, time_limit, seed, self._core)
-
-    def _core(
-        self,
-        problem: Problem,
-        checker: CountingChecker,
-        rng: np.random.Generator,
-        deadline: float,
-    ) -> Outcome:
+    def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
+               deadline: float) -> Outcome:
         ob, _, ou = _ompl()
         space_def = problem.space
         n = space_def.dim

@@ -1,4 +1,32 @@
-"""RRT-Connect (Kuffner & LaValle, ICRA 2000), written to mirror OMPL's ``RRTConnect``."""
+"""RRT-Connect (Kuffner & LaValle, ICRA 2000), written to mirror OMPL's ``geometric::RRTConnect``.
+
+Algorithm (``step`` is ``range_``, default 0.2 × the space's extent as in OMPL):
+
+1. Two trees, rooted at the start and at the goal; the start tree grows first, then they
+   alternate.
+2. **Sample** ``q_rand`` uniform in the joint limits.
+3. **Grow** the active tree toward ``q_rand`` (`RRTConnect._grow`, OMPL's ``growTree``): the
+   nearest node ``q_near`` (Euclidean, exact); ``q_new = q_rand`` when it lies within
+   ``step``, else ``q_near + step (q_rand - q_near) / |q_rand - q_near|``; the step is kept
+   when it passes the checks — the start tree calls ``check_motion(q_near, q_new)``, the goal
+   tree ``is_valid(q_new)`` then ``check_motion(q_new, q_near)`` (segments are checked in the
+   direction of the final path, as OMPL does). Trapped: next iteration.
+4. **Connect**: the other tree grows toward ``q_new`` step after step until it reaches it
+   (solution) or is trapped.
+5. **Path**: start root → meeting node, then the goal tree's branch from the meeting node to
+   the goal root.
+
+Deliberate differences from OMPL's ``RRTConnect``:
+
+* the clock is checked before every growth step of the connect loop too, so a run stops at
+  most one step after the time limit with expensive checkers;
+* a target that already is a node of the growing tree (distance 0) counts as reached, with no
+  check and no duplicate node (OMPL adds a zero-length motion);
+* the meeting configuration appears once in the path (OMPL's path lists it from both trees);
+* no approximate solution on timeout; one exact goal configuration (no goal sampler);
+* nearest neighbours by brute force (`NodeBuffer`); OMPL's default GNAT is exact too, but
+  may break exact distance ties differently.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +36,9 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from ._problem import CountingChecker, Outcome, PlanResult, PlanStatus, Problem, run_planner
+from ._base import Outcome, Planner
+from ._problem import PlanStatus, Problem
+from ._protocols import CountingChecker
 from ._tree import NodeBuffer
 
 __all__ = ["RRTConnect", "default_range"]
@@ -31,20 +61,8 @@ def check_range(range_: float | None) -> float | None:
     return r
 
 
-class RRTConnect:
-    """Bidirectional RRT-Connect with an extension step ``range_``.
-
-    Same structure as OMPL's ``geometric::RRTConnect``: the trees alternate; the active tree
-    grows one step of at most ``range_`` toward a uniform sample, then the other tree tries to
-    connect by repeated steps toward the new node until it reaches it (solution) or gets
-    trapped. Checks follow OMPL's pattern, so check counts are comparable with OMPL on the same
-    checker: a start-tree step calls ``check_motion(near, new)``; a goal-tree step calls
-    ``is_valid(new)`` then ``check_motion(new, near)`` (segments are checked in the direction
-    of the final path).
-
-    Nearest neighbours are exact (brute force over preallocated numpy buffers that double when
-    full). The clock is checked before every growth step, so a run stops at most one step
-    after the time limit.
+class RRTConnect(Planner):
+    """Bidirectional RRT-Connect with an extension step ``range_`` (see the module docstring).
 
     Parameters
     ----------
@@ -53,6 +71,11 @@ class RRTConnect:
         default ``0.2 ×`` maximum extent).
     name : str, optional
         Planner name in results.
+
+    Notes
+    -----
+    ``PlanResult.info`` holds ``range`` and ``trees`` (``[(nodes (k, n), parents (k,))]`` of the
+    start and goal trees).
     """
 
     def __init__(self, range_: float | None = None, name: str = "RRTConnect") -> None:
@@ -62,37 +85,32 @@ class RRTConnect:
     def __repr__(self) -> str:
         return f"RRTConnect(range_={self.range_!r})"
 
-    def solve(self, problem: Problem, time_limit: float, seed: int = 0) -> PlanResult:
-        """Plan from ``problem.start`` to ``problem.goal``.
+    @staticmethod
+    def _grow(tree: NodeBuffer, from_start: bool, target: NDArray[np.float64], step: float,
+              checker: CountingChecker) -> tuple[int, int]:
+        """One step of ``tree`` toward ``target`` (step 3): ``(status, index of the new node)``."""
+        i = tree.nearest(target)
+        near = tree.states[i]
+        diff = target - near
+        d = math.sqrt(float(np.dot(diff, diff)))
+        if d > step:
+            new = near + (step / d) * diff
+            reached = False
+        elif d == 0.0:
+            return _REACHED, i  # the target is already a node of this tree
+        else:
+            new = target
+            reached = True
+        if from_start:
+            ok = checker.check_motion(near, new)
+        else:
+            ok = checker.is_valid(new) and checker.check_motion(new, near)
+        if not ok:
+            return _TRAPPED, -1
+        return (_REACHED if reached else _ADVANCED), tree.add(new, i)
 
-        Parameters
-        ----------
-        problem : Problem
-        time_limit : float
-            Seconds (finite, > 0).
-        seed : int, optional
-            Seed for ``np.random.default_rng``; same seed and deterministic checker give the
-            same path.
-
-        Returns
-        -------
-        PlanResult
-            ``path`` has shape (k, n), from start to goal.
-
-        Raises
-        ------
-        ValueError
-            For a zero, negative or NaN ``time_limit``.
-        """
-        return run_planner(self.name, problem, time_limit, seed, self._core)
-
-    def _core(
-        self,
-        problem: Problem,
-        checker: CountingChecker,
-        rng: np.random.Generator,
-        deadline: float,
-    ) -> Outcome:
+    def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
+               deadline: float) -> Outcome:
         space = problem.space
         n = space.dim
         step = self.range_ if self.range_ is not None else default_range(space.extent)
@@ -100,45 +118,16 @@ class RRTConnect:
         t_start.add(problem.start, -1)
         t_goal = NodeBuffer(n)
         t_goal.add(problem.goal, -1)
-        is_valid = checker.is_valid
-        check_motion = checker.check_motion
-        lower = space.lower
-        span = space.span
+        lower, span = space.lower, space.span
         clock = time.perf_counter
-        sqrt = math.sqrt
-        dot = np.dot
+        grow = self._grow
 
-        def grow(tree: NodeBuffer, from_start: bool, target: NDArray[np.float64]) -> tuple:
-            i = tree.nearest(target)
-            near = tree.states[i]
-            diff = target - near
-            d = sqrt(float(dot(diff, diff)))
-            if d > step:
-                new = near + (step / d) * diff
-                reached = False
-            elif d == 0.0:
-                return _REACHED, i  # the target is already a node of this tree
-            else:
-                new = target
-                reached = True
-            if from_start:
-                ok = check_motion(near, new)
-            else:
-                ok = is_valid(new) and check_motion(new, near)
-            if not ok:
-                return _TRAPPED, -1
-            j = tree.add(new, i)
-            return (_REACHED if reached else _ADVANCED), j
+        def outcome(status: PlanStatus, path: NDArray[np.float64] | None, message: str) -> Outcome:
+            return Outcome(status, path=path, tree_sizes=(t_start.size, t_goal.size),
+                           iterations=iterations, message=message,
+                           info={"range": step, "trees": [t_start.snapshot(), t_goal.snapshot()]})
 
-        def timeout() -> Outcome:
-            return Outcome(
-                PlanStatus.TIMEOUT,
-                tree_sizes=(t_start.size, t_goal.size),
-                iterations=iterations,
-                message="time limit reached without connecting the trees",
-                info={"range": step, "trees": [t_start.snapshot(), t_goal.snapshot()]},
-            )
-
+        timeout = "time limit reached without connecting the trees"
         start_turn = True
         iterations = 0
         while clock() < deadline:
@@ -147,7 +136,7 @@ class RRTConnect:
             start_turn = not start_turn
             tree, other = (t_start, t_goal) if from_start else (t_goal, t_start)
             sample = lower + span * rng.random(n)
-            status, added = grow(tree, from_start, sample)
+            status, added = grow(tree, from_start, sample, step, checker)
             if status == _TRAPPED:
                 continue
             target = tree.states[added].copy()
@@ -155,20 +144,13 @@ class RRTConnect:
             other_idx = -1
             while status == _ADVANCED:
                 if clock() >= deadline:
-                    return timeout()
-                status, other_idx = grow(other, not from_start, target)
+                    return outcome(PlanStatus.TIMEOUT, None, timeout)
+                status, other_idx = grow(other, not from_start, target, step, checker)
             if status == _REACHED:
                 si, gi = (added, other_idx) if from_start else (other_idx, added)
                 # both meeting nodes hold the same configuration: keep it once
                 s_branch = t_start.branch(si)
                 g_branch = t_goal.branch(gi)[::-1][1:]
                 path = np.vstack([t_start.states[s_branch], t_goal.states[g_branch]])
-                return Outcome(
-                    PlanStatus.EXACT,
-                    path=path,
-                    tree_sizes=(t_start.size, t_goal.size),
-                    iterations=iterations,
-                    message="solution found",
-                    info={"range": step, "trees": [t_start.snapshot(), t_goal.snapshot()]},
-                )
-        return timeout()
+                return outcome(PlanStatus.EXACT, path, "solution found")
+        return outcome(PlanStatus.TIMEOUT, None, timeout)

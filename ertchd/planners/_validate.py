@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._problem import MotionValidator, StateValidityChecker
+from ._protocols import MotionValidator, StateValidityChecker
 from ._space import JointSpace
 
 __all__ = ["PathValidation", "validate_path"]

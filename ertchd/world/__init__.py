@@ -41,7 +41,6 @@ from ertchd.world._userscene import (
 )
 from ertchd.world._world import (
     BaseIntersectionError,
-    CheckCounters,
     ConfigurationError,
     PathAuditor,
     World,
@@ -51,7 +50,7 @@ from ertchd.world._world import (
 __all__ = [
     "BENCHMARK_STREAM", "EXPERIMENT_GOAL_SPREAD", "EXPERIMENT_START_SPREAD", "PROBLEM_FAMILY",
     "RRTC_TRAINING_STREAM", "BaseIntersectionError", "CONDITIONS", "HOME", "SIMPLIFIED_TAG", "TASKS",
-    "TARGETS_KEY", "TASK_NAMES", "CheckCounters", "SceneCheckError", "UserTarget",
+    "TARGETS_KEY", "TASK_NAMES", "SceneCheckError", "UserTarget",
     "check_task_scene", "load_scene_file", "scene_digest", "scene_targets", "scene_with_targets",
     "task_from_scene",
     "ConfigurationError", "HeldObject", "PathAuditor", "PlanningProblem", "ProblemSet",

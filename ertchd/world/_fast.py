@@ -1505,7 +1505,7 @@ motion resolution (m), spare reach (m), sweep radii (6, :meth:`World.sweep_radii
 # body poses, world elements, element centres (4 rows: x, y, z, in-world flag).
 _W_COUNT, _W_TMP, _W_ZB, _W_ZP, _W_MB, _W_MP, _W_CAND, _W_POSE = 0, 1, 2, 3, 4, 5, 6, 7
 STATES, MOTIONS, FAST, FALLBACK, COVERED = 0, 1, 2, 3, 4
-"""Columns of the counter row (see :class:`ertchd.world.CheckCounters`)."""
+"""Columns of the counter row (see :class:`ertchd.planners.CheckCounts`)."""
 _C_NUND, _C_N, _C_EVAL, _C_OUT = 5, 6, 7, 8
 """More of the counter row: a motion's pending undecided states, its grid size, evaluated
 states, and :func:`_classify`'s output (2)."""

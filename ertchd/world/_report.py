@@ -53,9 +53,8 @@ def build_problem_sets(out: Path, seed: int = 0, n_condition1: int = 100,
                 for p in ps.problems:
                     with World(p.scene) as world:
                         path = scripted_path(p, world)
-                    auditor = PathAuditor(p.scene)
-                    ok, _ = auditor.audit(path)
-                    auditor.close()
+                    with PathAuditor(p.scene) as auditor:
+                        ok, _ = auditor.audit(path)
                     valid += ok
                 rep.scripted_valid, rep.scripted_checked = valid, len(ps.problems)
                 if render:

@@ -51,6 +51,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ertchd.planners import CheckCounts
 from ertchd.robot import A2, D4, D6, JOINT_LIMITS, LINK_NAMES, TOOL_LENGTH, urdf_text
 from ertchd.world._pb import connect_direct, pb
 from ertchd.world._spec import SceneSpec, Shape
@@ -93,62 +94,6 @@ class BaseIntersectionError(ValueError):
 
 class ConfigurationError(ValueError):
     """A joint configuration is malformed (shape, NaN, outside the joint limits)."""
-
-
-def _counter(i: int, doc: str) -> property:
-    """A :class:`CheckCounters` field: column i of its row, read as int."""
-    def get(self: CheckCounters) -> int:
-        return int(self._row[i])
-
-    def set_(self: CheckCounters, value: int) -> None:
-        self._row[i] = value
-
-    return property(get, set_, doc=doc)
-
-
-class CheckCounters:
-    """How many checks a :class:`World` has performed since construction or reset.
-
-    The counts live in a small float array (exact below 2**53) that the fast path's compiled
-    entry points update themselves, so a single check pays no Python attribute updates.
-    """
-
-    __slots__ = ("_row",)
-    _FIELDS = ("states", "motions", "fast", "fallback", "covered")
-
-    def __init__(self, states: int = 0, motions: int = 0, fast: int = 0, fallback: int = 0,
-                 covered: int = 0) -> None:
-        self._row = np.array([states, motions, fast, fallback, covered], dtype=float)
-
-    @classmethod
-    def over(cls, row: np.ndarray) -> CheckCounters:
-        """Counters kept in ``row[:5]`` (zeroed), a view the kernels write to."""
-        out = cls.__new__(cls)
-        out._row = row
-        row[:5] = 0.0
-        return out
-
-    states = _counter(0, "Configuration validity checks (including those inside motion checks).")
-    motions = _counter(1, "Motion (segment) checks.")
-    fast = _counter(2, "States the fast path decided without PyBullet (a subset of ``states``).")
-    fallback = _counter(3, "States the fast path left undecided (or could not bound), checked "
-                           "by PyBullet.")
-    covered = _counter(4, "States the PyBullet-only check evaluates for the same calls: "
-                          "``states``, except that an accepted motion counts its whole dense "
-                          "grid (the fast path certifies the states it skips).")
-
-    def as_tuple(self) -> tuple[int, int, int, int, int]:
-        return tuple(int(v) for v in self._row[:5])
-
-    def reset(self) -> None:
-        self._row[:5] = 0.0
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, CheckCounters) and self.as_tuple() == other.as_tuple()
-
-    def __repr__(self) -> str:
-        return "CheckCounters(" + ", ".join(f"{k}={v}" for k, v in
-                                            zip(self._FIELDS, self.as_tuple(), strict=True)) + ")"
 
 
 def _rpy_xyz(quaternion_xyzw: tuple[float, ...]) -> tuple[float, float, float]:
@@ -264,7 +209,7 @@ class World:
         self.scene = scene
         self.resolution = float(resolution)
         self.margin = margin
-        self.counters = CheckCounters()
+        self.counters = CheckCounts()
         self._client = connect_direct()
         try:
             self._build()
@@ -310,7 +255,7 @@ class World:
         self._W = np.zeros(_fast.work_shape(geom))
         self._grid = np.zeros(_fast.grid_size(JOINT_LIMITS, self._radii, self.resolution),
                               dtype=np.int64)
-        self.counters = CheckCounters.over(self._W[_fast.COUNT_ROW])  # the kernels count
+        self.counters = CheckCounts.over(self._W[_fast.COUNT_ROW])  # the kernels count
         self._classify_one = _fast.classify_one
         self._classify_batch = _fast.classify_batch
         self._motion = _fast.check_motion_fast
@@ -677,6 +622,9 @@ class PathAuditor:
     It does not share state or code path with :class:`World`'s fast checker: it queries
     ``getClosestPoints`` link by link (robot links × scene, and every enabled self pair) at
     a finer resolution (2 mm by default).  A path counts only when this auditor accepts it.
+
+    A context manager: ``with PathAuditor(scene) as auditor:`` closes its client on the way
+    out (or call :meth:`close`).
     """
 
     def __init__(self, scene: SceneSpec, resolution: float = 0.002) -> None:
@@ -696,7 +644,14 @@ class PathAuditor:
         self._self_pairs = pairs
 
     def close(self) -> None:
+        """Disconnect the auditor's PyBullet client (idempotent)."""
         self._world.close()
+
+    def __enter__(self) -> PathAuditor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def _state_ok(self, q: np.ndarray) -> bool:
         w = self._world

@@ -1,0 +1,190 @@
+"""The planner base: one ``solve`` for every planner, as OMPL's ``base::Planner`` has one.
+
+OMPL's ``Planner::solve(ptc)`` returns a ``PlannerStatus`` and each planner writes its own
+loop; the time limit, input checks and re-checks live around it (``SimpleSetup``,
+``PlannerTerminationCondition``).  Here `Planner.solve` does all of that once:
+
+1. check the time limit (finite, > 0) and start the clock; ``deadline = t0 + time_limit``;
+2. wrap the problem's checkers in a `CountingChecker` (every call counted);
+3. check start and goal (shape, finite, inside the joint limits, valid); a bad one ends the
+   query with ``PlanStatus.INVALID_INPUT`` and a message naming it;
+4. call the planner's core ``_solve(problem, checker, rng, deadline)`` with
+   ``rng = np.random.default_rng(seed)``; it returns an `Outcome` (status, path, tree sizes,
+   iterations, message, info) and must not pass the deadline by more than one growth step;
+5. stop the clock (minus the core's ``bookkeeping_time``: work that is not planning, e.g.
+   reading OMPL's planner data);
+6. re-check a returned path with `validate_path` and the problem's re-check checkers (the
+   planning ones when none are given), timed separately;
+7. assemble the `PlanResult`.
+
+A planner subclasses `Planner`, sets ``name`` and writes only ``_solve``.
+"""
+
+from __future__ import annotations
+
+import abc
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._problem import PlanResult, PlanStatus, Problem, check_time_limit
+from ._protocols import CountingChecker
+from ._space import JointSpace
+from ._validate import validate_path
+
+__all__ = ["Outcome", "Planner"]
+
+
+@dataclass
+class Outcome:
+    """What a planner's core hands back to `Planner.solve`.
+
+    Attributes
+    ----------
+    status : PlanStatus
+    path : ndarray, shape (k, n), or None
+    tree_sizes : tuple of int
+        Nodes in the (start, goal) trees.
+    iterations : int
+    message : str
+    info : dict
+        Planner-specific details, copied into ``PlanResult.info``.
+    bookkeeping_time : float
+        Seconds inside the core that were not planning (left out of ``planning_time``).
+    """
+
+    status: PlanStatus
+    path: NDArray[np.float64] | None = None
+    tree_sizes: tuple[int, int] = (0, 0)
+    iterations: int = 0
+    message: str = ""
+    info: dict[str, Any] = field(default_factory=dict)
+    bookkeeping_time: float = 0.0
+
+
+def _endpoint_error(space: JointSpace, q: NDArray[np.float64], what: str,
+                    checker: CountingChecker) -> str | None:
+    if q.shape != (space.dim,):
+        return f"{what} has shape {q.shape}, expected ({space.dim},) for this space"
+    if not np.all(np.isfinite(q)):
+        return f"{what} contains NaN or inf: {q.tolist()}"
+    if not space.contains(q):
+        return f"{what} is outside the joint limits: {q.tolist()}"
+    if not checker.is_valid(q):
+        return f"{what} is invalid (in collision): {q.tolist()}"
+    return None
+
+
+def input_error(problem: Problem, checker: CountingChecker) -> str | None:
+    """Why the problem's start/goal are unusable, or None when both are fine (start first)."""
+    if not isinstance(problem.space, JointSpace):
+        return f"problem.space must be a JointSpace, got {type(problem.space).__name__}"
+    for q, what in ((problem.start, "start"), (problem.goal, "goal")):
+        msg = _endpoint_error(problem.space, q, what, checker)
+        if msg is not None:
+            return msg
+    return None
+
+
+class Planner(abc.ABC):
+    """Base of every planner here: ``solve`` once (see the module docstring), ``_solve`` each.
+
+    Attributes
+    ----------
+    name : str
+        Planner name in results.
+    validate : bool
+        Re-check returned paths with `validate_path` (default True).
+    """
+
+    name: str = "planner"
+    validate: bool = True
+
+    def solve(self, problem: Problem, time_limit: float, seed: int = 0) -> PlanResult:
+        """Plan for at most ``time_limit`` seconds with randomness from ``seed``.
+
+        Parameters
+        ----------
+        problem : Problem
+        time_limit : float
+            Seconds (finite, > 0).
+        seed : int, optional
+            Seed for ``np.random.default_rng``; the same seed and a deterministic checker give
+            the same path.
+
+        Returns
+        -------
+        PlanResult
+            ``path`` of shape (k, n) from start to goal when solved; see each planner's notes
+            for ``info``.
+
+        Raises
+        ------
+        ValueError
+            For a zero, negative, infinite or NaN ``time_limit``.
+        """
+        limit = check_time_limit(time_limit)
+        t0 = time.perf_counter()
+        deadline = t0 + limit
+        checker = CountingChecker(problem.validity, problem.motion)
+        msg = input_error(problem, checker)
+        if msg is not None:
+            out = Outcome(PlanStatus.INVALID_INPUT, message=msg)
+        else:
+            out = self._solve(problem, checker, np.random.default_rng(seed), deadline)
+        planning_time = time.perf_counter() - t0 - out.bookkeeping_time
+        info = dict(out.info)
+        if out.bookkeeping_time:
+            info["bookkeeping_time"] = out.bookkeeping_time
+        path_valid: bool | None = None
+        if out.path is not None and self.validate:
+            t1 = time.perf_counter()
+            report = validate_path(
+                out.path,
+                problem.recheck_validity or problem.validity,
+                problem.recheck_motion or problem.motion,
+                space=problem.space,
+                start=problem.start,
+                goal=problem.goal,
+            )
+            path_valid = report.valid
+            info["validation"] = report
+            info["validation_time"] = time.perf_counter() - t1
+        return PlanResult(
+            planner=self.name,
+            status=out.status,
+            path=out.path,
+            planning_time=planning_time,
+            checks=checker.counts(),
+            tree_sizes=out.tree_sizes,
+            iterations=out.iterations,
+            message=out.message,
+            path_valid=path_valid,
+            seed=int(seed),
+            problem=problem.name,
+            info=info,
+        )
+
+    @abc.abstractmethod
+    def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
+               deadline: float) -> Outcome:
+        """The planner's core: plan on a checked problem until solved or ``deadline``.
+
+        Parameters
+        ----------
+        problem : Problem
+            Start and goal already checked (valid, inside the limits).
+        checker : CountingChecker
+            The only way to check states and motions (so every call is counted).
+        rng : numpy.random.Generator
+            The only source of randomness.
+        deadline : float
+            ``time.perf_counter()`` value not to pass by more than one growth step.
+
+        Returns
+        -------
+        Outcome
+        """
