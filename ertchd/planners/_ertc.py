@@ -417,6 +417,7 @@ class _SegmentContext:
         self.exp = exp
         self.min_inc = min_inc
         self.max_inc = max_inc
+        self._ramps: dict[int, NDArray[np.float64]] = {}
         self.space = space
         self.checker = checker
         self.deadline = deadline
@@ -429,8 +430,10 @@ class _SegmentContext:
         step = 1 if a_t > a_i else -1
         ref = self.exp[a_i : a_t + step : step] if a_t + step >= 0 else self.exp[a_i::step]
         b = q_i - self.exp[a_i]
-        t = np.arange(span, dtype=float) / (span - 1)
-        return ref + b[None, :] + t[:, None] * lin[None, :]
+        t = self._ramps.get(span)
+        if t is None:  # the ramp k / (span - 1) as a column, once per length
+            t = self._ramps[span] = (np.arange(span, dtype=float) / (span - 1))[:, None]
+        return ref + b[None, :] + t * lin[None, :]
 
     def _check(self, seg: NDArray[np.float64]) -> bool:
         if not self.space.contains_all(seg):

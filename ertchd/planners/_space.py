@@ -5,9 +5,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["JointSpace"]
+
+
+@njit("boolean(float64[:, :], float64[::1], float64[::1])", cache=True, nogil=True)
+def _within(a: NDArray[np.float64], lower: NDArray[np.float64], upper: NDArray[np.float64]) -> bool:
+    """Every row of ``a`` (m, n) within ``[lower, upper]``; NaN fails both comparisons."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            x = a[i, j]
+            if not (lower[j] <= x <= upper[j]):
+                return False
+    return True
 
 
 class JointSpace:
@@ -46,6 +58,7 @@ class JointSpace:
             raise ValueError("joint limits must be finite")
         if np.any(hi <= lo):
             raise ValueError("every upper limit must be strictly greater than the lower limit")
+        self._bounds = (lo.copy(), hi.copy())  # writable copies for the compiled check
         lo.flags.writeable = False
         hi.flags.writeable = False
         self.lower: NDArray[np.float64] = lo
@@ -90,9 +103,15 @@ class JointSpace:
     def contains_all(self, qs: ArrayLike, tol: float = 0.0) -> bool:
         """Whether every row of ``qs`` (shape (m, n)) is within the limits (see `contains`)."""
         a = np.asarray(qs, dtype=float)
-        if a.ndim != 2 or a.shape[1] != self.dim or not np.all(np.isfinite(a)):
+        if a.ndim != 2 or a.shape[1] != self.dim:
             return False
-        return bool(np.all(a >= self.lower - tol) and np.all(a <= self.upper + tol))
+        if tol == 0.0:
+            # On planners' hot path (every ERTC segment), compiled: NaN fails both
+            # comparisons and an inf one of them (the limits are finite).
+            return bool(_within(a, *self._bounds))
+        if not np.isfinite(a).all():
+            return False
+        return bool((a >= self.lower - tol).all() and (a <= self.upper + tol).all())
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> float | NDArray[np.float64]:
         """Euclidean joint-space distance.
@@ -175,4 +194,6 @@ class JointSpace:
 
     def clip(self, q: ArrayLike) -> NDArray[np.float64]:
         """Clip configuration(s) of shape (n,) or (m, n) to the limits (returns a new array)."""
-        return np.clip(np.asarray(q, dtype=float), self.lower, self.upper)
+        # maximum then minimum: np.clip's values (NaN kept) without its wrapper's overhead
+        out = np.maximum(np.asarray(q, dtype=float), self.lower)
+        return np.minimum(out, self.upper, out=out)
