@@ -11,7 +11,8 @@ scripted solutions of the *other* nominal targets (leave-one-out, as
 mapped experience fails and the trees grow), GMR-RRT a 4-component GMR of the scripted paths.
 
 A run that times out depends on the machine's speed, not only on the seed; it is recorded
-with its status but left out of the comparison (``--limit`` large enough avoids them).
+with its status but left out of the comparison (``--limit`` large enough avoids them), and
+with ``--compare`` the runs that timed out in the previous file are not repeated.
 
     python benchmarks/planner_paths.py --out before.json
     python benchmarks/planner_paths.py --out after.json --compare before.json
@@ -80,7 +81,8 @@ def _planner(name: str, dbs, gmr):
     return OMPLPlanner(name[5:], name=name)
 
 
-def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...]) -> dict[str, dict]:
+def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...],
+        skip: frozenset[str] = frozenset()) -> dict[str, dict]:
     from ertchd.bench._setup import planner_problem
 
     out: dict[str, dict] = {}
@@ -90,6 +92,8 @@ def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...]) 
         for p in problems[:n_problems]:
             for name in planners:
                 for seed in range(n_seeds):
+                    if f"{task}/{p.id}/{name}/{seed}" in skip:
+                        continue
                     planner = _planner(name, dbs[p.target], gmr)
                     with World(p.scene) as world, closing(PathAuditor(p.scene)) as auditor:
                         res = planner.solve(planner_problem(p, world, auditor), limit, seed)
@@ -141,17 +145,25 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--limit", type=float, default=30.0, help="time limit per run (s)")
     ap.add_argument("--planners", default=",".join(PLANNERS))
+    ap.add_argument("--rerun-timeouts", action="store_true",
+                    help="with --compare: also run what timed out in the previous run")
     args = ap.parse_args()
     planners = tuple(args.planners.split(","))
     unknown = set(planners) - set(PLANNERS)
     if unknown:
         sys.exit(f"unknown planner(s) {sorted(unknown)}; known: {', '.join(PLANNERS)}")
-    result = run(args.problems, args.seeds, args.limit, planners)
-    with open(args.out, "w") as f:
-        json.dump(result, f, indent=1, sort_keys=True)
+    previous = None
     if args.compare:
         with open(args.compare) as f:
-            sys.exit(1 if compare(result, json.load(f)) else 0)
+            previous = json.load(f)
+    # runs that timed out before cannot be compared: skip them (unless asked not to)
+    skip = frozenset(k for k, v in (previous or {}).items()
+                     if v["status"] == "TIMEOUT" and not args.rerun_timeouts)
+    result = run(args.problems, args.seeds, args.limit, planners, skip)
+    with open(args.out, "w") as f:
+        json.dump(result, f, indent=1, sort_keys=True)
+    if previous is not None:
+        sys.exit(1 if compare(result, previous) else 0)
 
 
 if __name__ == "__main__":
