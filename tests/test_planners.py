@@ -517,3 +517,67 @@ def test_trees_are_reported_for_inspection() -> None:
         np.testing.assert_allclose(g_nodes[0], goal)
         assert (len(s_nodes), len(g_nodes)) == res.tree_sizes
         assert s_par[0] == -1 and np.all(s_par[1:] < np.arange(1, len(s_par)))
+
+
+# --------------------------------------------------------------------------- planner base, counter, tree
+
+
+def test_a_planner_writes_only_its_core_and_the_base_checks_times_and_rechecks():
+    from ertchd.planners import Outcome
+
+    calls = []
+
+    class Straight(Planner):
+        name = "straight"
+
+        def _solve(self, problem, checker, rng, deadline):
+            calls.append(deadline)
+            assert checker.is_valid(problem.start)  # counted like the input checks
+            return Outcome(PlanStatus.EXACT, path=np.array([problem.start, problem.goal]))
+
+    wall = Wall2D()
+    blocked = Problem(JointSpace(np.zeros(2), np.ones(2)), [0.1, 0.1], [0.9, 0.1], wall, wall)
+    res = Straight().solve(blocked, 1.0, seed=3)
+    assert res.solved and res.planner == "straight" and res.seed == 3
+    assert res.path_valid is False  # the re-check sees the wall the core ignored
+    assert res.checks.states == 3 and res.checks.motions == 0  # start, goal, core's one
+    bad = Problem(JointSpace(np.zeros(2), np.ones(2)), [0.5, 0.1], [0.9, 0.1], wall, wall)
+    res = Straight().solve(bad, 1.0)
+    assert res.status is PlanStatus.INVALID_INPUT and "start is invalid" in res.message
+    assert len(calls) == 1  # the core never saw the bad problem
+    with pytest.raises(ValueError, match="time_limit"):
+        Straight().solve(blocked, 0.0)
+
+
+def test_check_counts_is_one_counter_for_planners_and_checkers():
+    import pickle
+
+    from ertchd.planners import CheckCounts
+
+    row = np.full(9, 7.0)
+    live = CheckCounts.over(row)
+    assert live.as_tuple() == (0, 0, 0, 0, 0) and row[5] == 7.0  # only its five columns
+    row[0] += 4
+    row[1] += 2
+    assert (live.states, live.motions, live.total) == (4, 2, 6)
+    snap = live.copy()
+    row[0] += 1
+    assert snap.states == 4 and live.states == 5
+    assert pickle.loads(pickle.dumps(snap)) == snap == CheckCounts(4, 2)
+    live.reset()
+    assert live == CheckCounts() and live.as_dict()["covered"] == 0
+
+
+def test_node_buffer_nearest_is_the_exact_nearest_first_on_ties():
+    from ertchd.planners._tree import NodeBuffer
+
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(-3.0, 3.0, (700, 6))
+    tree = NodeBuffer(6, capacity=4)  # grows several times
+    for p in pts:
+        tree.add(p, -1)
+    for q in rng.uniform(-3.0, 3.0, (300, 6)):
+        assert tree.nearest(q) == int(np.argmin(((pts - q) ** 2).sum(axis=1)))
+    tree.add(pts[10], 0)  # a duplicate of node 10: the first one wins
+    assert tree.nearest(pts[10]) == 10
+    assert tree.nearest(np.asfortranarray(pts)[42]) == 42  # a strided row is fine
