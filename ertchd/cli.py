@@ -275,11 +275,8 @@ def run(
         except (KeyboardInterrupt, TerminationSignal):
             # Prefect has recorded the crash by now; what is left is its exit-time clean-up,
             # which logs and can take seconds: stop its server here and leave with one line.
-            _kill_children()
             lock.release()
-            sys.stderr.write(stopped + "\n")
-            sys.stderr.flush()
-            os._exit(130)
+            _exit_stopped(stopped)
     finally:
         lock.release()
     run_dir = Path(result["run_dir"])
@@ -307,6 +304,21 @@ def _kill_children() -> None:
                 p.kill()
         except psutil.Error:
             pass
+
+
+def _exit_stopped(message: str) -> None:
+    """Kill the children, print ``message`` as the last line and exit with code 130.
+
+    This process's stderr is pointed at /dev/null first: while the children die, a Dask
+    nanny thread here may restart a worker, and multiprocessing then warns that its resource
+    tracker "died unexpectedly" — on this stderr, and on that of any process started now."""
+    sys.stderr.flush()
+    terminal = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 2)
+    _kill_children()
+    os.write(terminal, (message + "\n").encode())
+    os._exit(130)
 
 
 def _freeze_workers() -> None:
@@ -346,10 +358,7 @@ def _stop_on_signals(message: str) -> Iterator[None]:
         import time
 
         time.sleep(STOP_GRACE_S)
-        _kill_children()
-        sys.stderr.write(message + "\n")
-        sys.stderr.flush()
-        os._exit(130)
+        _exit_stopped(message)
 
     def begin_stop() -> None:
         if stopping.is_set():
