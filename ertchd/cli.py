@@ -173,6 +173,9 @@ def run(
                                             "(trials, statistics, plans).")] = "report",
     dask_address: Annotated[str | None, typer.Option(help="Existing Dask scheduler for the trials.")] = None,
     workers: Annotated[int, typer.Option(help="Local Dask workers when no address is given.")] = 2,
+    store: Annotated[str | None, typer.Option(help="The stage store: a folder, or a URL every Dask worker "
+                                                   "reaches (file:///mnt/shared/ertchd); default "
+                                                   "ERTCHD_STORE or .ertchd/store.")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out with the profile and "
                                                           "seed recorded there.")] = False,
     verbose: Annotated[bool, typer.Option("--verbose", help="Show Prefect's and Dask's own log "
@@ -190,6 +193,8 @@ def run(
     if verbose:
         os.environ["PREFECT_LOGGING_LEVEL"] = "INFO"
         os.environ["DASK_LOGGING__DISTRIBUTED"] = "info"
+    if store is not None:
+        os.environ["ERTCHD_STORE"] = store
     import flows  # noqa: F401  (the store location, before the checks below)
     from ertchd._progress import progress_board
     from ertchd.bench import get_profile
@@ -243,7 +248,7 @@ def run(
         check_workers(workers)
         if dask_address:
             check_dask_address(dask_address)
-        check_store(Path(os.environ["ERTCHD_STORE"]))
+        check_store(os.environ["ERTCHD_STORE"])
         out = _run_dir(out, prof.name)
         check_run_dir(out, prof.to_dict(), seed)
         lock = RunLock(out).acquire()

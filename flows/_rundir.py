@@ -97,14 +97,41 @@ def _probe_writable(folder: Path, what: str) -> None:
                              "choose a folder you can write to") from None
 
 
-def check_store(store: Path) -> Path:
-    """The stage store is a writable folder, or can be created (nothing is created here)."""
-    store = Path(store).absolute()
-    existing = next(p for p in (store, *store.parents) if p.exists())
-    if not existing.is_dir():
-        raise RunFolderError(f"the stage store ERTCHD_STORE={store}: {existing} is a file, not a folder")
-    _probe_writable(existing, f"the stage store ERTCHD_STORE={store}:")
-    return store
+def check_store(store: str | os.PathLike) -> str:
+    """The stage store can be used: a writable folder (or one that can be created; nothing is
+    created here) for a path or ``file://`` URL, an object store that accepts and deletes a
+    probe object for any other fsspec URL.
+
+    Returns
+    -------
+    str
+        The store's address as given.
+    """
+    from flows._store import StoreAddressError, local_store_path, store_fs
+
+    address = str(store)
+    try:
+        local = local_store_path(address)
+    except StoreAddressError as exc:
+        raise RunFolderError(str(exc)) from None
+    if local is not None:
+        existing = next(p for p in (local, *local.parents) if p.exists())
+        if not existing.is_dir():
+            raise RunFolderError(f"the stage store ERTCHD_STORE={address}: {existing} is a file, "
+                                 "not a folder")
+        _probe_writable(existing, f"the stage store ERTCHD_STORE={address}:")
+        return address
+    try:
+        fs, root = store_fs(address)
+        probe = f"{root}/.ertchd-probe-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        fs.pipe_file(probe, b"probe")
+        fs.rm_file(probe)
+    except StoreAddressError as exc:
+        raise RunFolderError(str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - any failure of the file system is this one line
+        raise RunFolderError(f"the stage store {address} cannot be written ({type(exc).__name__}: "
+                             f"{exc}); check the URL and the credentials") from None
+    return address
 
 
 # ------------------------------------------------------------------------------------ marker

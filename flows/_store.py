@@ -121,6 +121,57 @@ def stage_dir(store: Path, stage: str, key: str) -> Path:
     return Path(store) / stage / key
 
 
+# ------------------------------------------------------------------------------ store address
+class StoreAddressError(ValueError):
+    """An ``ERTCHD_STORE`` / ``--store`` value that names no usable store."""
+
+
+def store_address() -> str:
+    """The store as configured: ``ERTCHD_STORE`` (a path or a URL; see :func:`local_store_path`)."""
+    return os.environ["ERTCHD_STORE"]
+
+
+def local_store_path(address: str) -> Path | None:
+    """The folder of a store on a POSIX file system, None for an object store.
+
+    A plain path and a ``file://`` URL (``file:///mnt/shared/ertchd``: a shared file system
+    mounted at the same path on every node) are folders: everything works as on one machine
+    (``flock`` per entry, renames).  Any other fsspec URL (``s3://bucket/prefix``,
+    ``gs://...``, ``memory://`` in tests) is an object store (:func:`store_fs`).
+
+    Raises
+    ------
+    StoreAddressError
+        A ``file://`` URL with a host part (``file://host/path``), which names no local path.
+    """
+    if "://" not in address:
+        return Path(address).absolute()
+    from urllib.parse import unquote, urlsplit
+
+    url = urlsplit(address)
+    if url.scheme != "file":
+        return None
+    if url.netloc not in ("", "localhost"):
+        raise StoreAddressError(f"--store {address!r}: a file:// URL names a path on every node "
+                                f"(file:///mnt/shared/ertchd), not a host ({url.netloc!r})")
+    return Path(unquote(url.path)).absolute()
+
+
+def store_fs(address: str) -> tuple[Any, str]:
+    """The fsspec file system and root path of a store address (a path or any fsspec URL)."""
+    import fsspec
+    import fsspec.core
+
+    local = local_store_path(address)
+    if local is not None:
+        return fsspec.filesystem("file"), str(local)
+    try:
+        fs, root = fsspec.core.url_to_fs(address)
+    except (ImportError, ValueError) as exc:
+        raise StoreAddressError(f"--store {address!r}: {exc}") from None
+    return fs, root.rstrip("/")
+
+
 # ------------------------------------------------------------------------- one writer per entry
 LOCK_WAIT_LOG_SECONDS = 30.0
 """While waiting for an entry's lock, a line at least this often."""

@@ -34,6 +34,7 @@ from prefect.artifacts import (
     create_table_artifact,
     update_progress_artifact,
 )
+from prefect.cache_policies import NO_CACHE
 from prefect.futures import as_completed
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
@@ -48,14 +49,30 @@ from flows._rundir import (
     open_run_dir,
     publish_run,
 )
-from flows._store import EntryLock, FileRef, claim_dir, library_digest, locked_stage, publish_dir, stage_key
+from flows._store import (
+    EntryLock,
+    FileRef,
+    StoreAddressError,
+    claim_dir,
+    library_digest,
+    local_store_path,
+    locked_stage,
+    publish_dir,
+    stage_key,
+    store_address,
+)
 
 CHANNELS = ("mocap", "rgb")
 
 
 def store_root() -> Path:
-    """The stage store (``ERTCHD_STORE``)."""
-    return Path(os.environ["ERTCHD_STORE"]).resolve()
+    """The stage store's folder: ``ERTCHD_STORE`` as a path or ``file://`` URL
+    (:func:`~flows._store.local_store_path`)."""
+    local = local_store_path(store_address())
+    if local is None:
+        raise StoreAddressError(f"--store {store_address()!r}: object stores are not supported yet; "
+                                "use a path or a file:// URL")
+    return local.resolve()
 
 
 _SOURCES: dict[str, str] = {}
@@ -201,7 +218,8 @@ def _chunk_run_name(parameters: dict[str, Any]) -> str:
     return f"trial-chunk[{', '.join(cells)}: {len(chunk)} trials]"
 
 
-@task(name="trial-chunk", retries=0, task_run_name=_chunk_run_name)
+@task(name="trial-chunk", retries=0, task_run_name=_chunk_run_name, cache_policy=NO_CACHE,
+      persist_result=False)
 def trial_chunk(chunk: list, context: Any, folder: str) -> int:
     """Run one chunk of trials and store it as one Parquet part (no Prefect cache: the result
     store is the resume mechanism)."""
@@ -288,29 +306,33 @@ def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, *
 
 @contextmanager
 def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
-    """Local workers report to this run's Prefect API instead of each starting a temporary
-    server of its own (slow, and left behind when a worker is killed): the workers are
-    spawned inside this block and inherit ``PREFECT_API_URL``."""
-    from prefect.context import get_run_context
+    """Workers report to this run's Prefect API instead of each starting a temporary server
+    of its own (:func:`flows._dask.api_for_workers`); an existing cluster's workers are
+    checked first (:func:`flows._dask.check_cluster`: same code, the store, the API)."""
+    from flows._dask import api_for_workers, check_cluster, run_api_url
 
-    previous = os.environ.get("PREFECT_API_URL")
-    if dask_address is None and previous is None:
-        os.environ["PREFECT_API_URL"] = str(get_run_context().client.api_url)
-    try:
+    api_url, temporary = run_api_url()
+    if dask_address:
+        import distributed
+
+        with distributed.Client(dask_address, timeout="10s") as client:
+            check_cluster(client, api_url, temporary, store_address(), log=get_run_logger().info)
+    with api_for_workers(api_url):
         yield
-    finally:
-        if previous is None:
-            os.environ.pop("PREFECT_API_URL", None)
 
 
 def _task_runner(dask_address: str | None, workers: int) -> Any:
     from prefect_dask import DaskTaskRunner
 
-    if dask_address:
-        return DaskTaskRunner(address=dask_address)
+    from flows._dask import ClusterTaskRunner
+
+    if dask_address:  # a scheduler that need not have ertchd installed
+        return ClusterTaskRunner(address=dask_address)
     # Processes, one thread each: PyBullet clients are not safe to share across threads.
+    # Scratch space below ERTCHD_HOME, one sub-folder per worker, not a temp folder shared by all.
+    scratch = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve() / "dask-scratch"
     return DaskTaskRunner(cluster_kwargs={"n_workers": workers, "threads_per_worker": 1, "processes": True,
-                                          "dashboard_address": ":0"})
+                                          "dashboard_address": ":0", "local_directory": str(scratch)})
 
 
 # ----------------------------------------------------------------------------------- the flow
@@ -375,7 +397,7 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
     scene_texts = load_scenes(scenes, prof.tasks)
     if dask_address:
         check_dask_address(dask_address)
-    check_store(store_root())
+    check_store(store_address())
     run_dir = Path(out or Path("runs") / f"{prof.name}-{_dt.datetime.now():%Y%m%d-%H%M%S}").absolute()
     check_run_dir(run_dir, prof.to_dict(), seed)
     with RunLock(run_dir):

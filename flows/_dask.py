@@ -1,0 +1,233 @@
+"""Dask clusters beyond one machine: a scheduler without ertchd, workers without a Prefect
+server of their own, and a check of every worker before the first trial.
+
+Three things a hand-started cluster (``dask scheduler``, ``dask worker``) needs that a
+temporary local one gets for free:
+
+* **The scheduler unpickles every task graph** (distributed >= 2023.4), and a Prefect task
+  submitted by prefect-dask carries the task, its parameters and the parent flow by
+  reference to ``flows.pipeline`` and ``ertchd``: a scheduler without ertchd fails with
+  "Error during deserialization of the task graph".  :class:`ClusterTaskRunner` submits each
+  task as ``pickle.loads(payload)``, where unpickling ``payload`` on the worker *runs* the
+  task (:class:`_Call`'s ``__reduce__``): the scheduler sees a standard-library function and
+  a byte string.  Only tasks without Dask futures in their arguments are wrapped (the trial
+  chunks have none); others go as prefect-dask sends them.
+* **Task runs report to the run's Prefect API.**  prefect-dask ships the driver's Prefect
+  settings with each task, and the worker enters them before it makes a client
+  (``prefect.context.hydrated_context``); with no API URL in them, every worker process
+  starts a temporary API server of its own (uvicorn on 127.0.0.1, its own database, its task
+  runs invisible in the run's UI).  :func:`api_for_workers` puts the API URL into the shipped
+  settings: ``PREFECT_API_URL`` when set, else this run's temporary server, which listens on
+  127.0.0.1 only, so it serves workers on this machine alone.  Prefect has no way to run a
+  task without an API: a worker on another machine needs a server it can reach
+  (``prefect server start --host 0.0.0.0``).
+* **Every worker must see the same store.**  :func:`check_cluster` runs a probe on every
+  worker before the first trial: the worker's ``ertchd`` code digest equals the driver's,
+  the Prefect API answers, and the store holds a token file the driver wrote just before
+  (a worker with a local folder of the same name would otherwise store its trials where
+  the driver never looks) and accepts a file.  Any failure is one line naming the worker,
+  the problem and the fix.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import uuid
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import distributed
+from prefect_dask import DaskTaskRunner
+from prefect_dask.client import PrefectDaskClient
+
+from flows._rundir import RunFolderError
+
+PROBE_TIMEOUT = 5.0
+"""Seconds a worker waits for the Prefect API's health check."""
+
+
+# ------------------------------------------------------------------ tasks the scheduler cannot read
+class _Call:
+    """``fn(**kwargs)`` as a pickle: unpickling it calls ``fn`` (see the module docstring)."""
+
+    def __init__(self, fn: Callable[..., Any], kwargs: dict[str, Any]) -> None:
+        self.fn, self.kwargs = fn, kwargs
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return _call, (self.fn, self.kwargs)
+
+
+def _call(fn: Callable[..., Any], kwargs: dict[str, Any]) -> Any:
+    return fn(**kwargs)
+
+
+def _has_futures(obj: Any) -> bool:
+    if isinstance(obj, distributed.Future):
+        return True
+    if isinstance(obj, dict):
+        return any(_has_futures(v) for v in obj.values())
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return any(_has_futures(v) for v in obj)
+    return False
+
+
+class _OpaqueSubmit(distributed.Client):
+    """Between prefect-dask's client and Dask's: packs prefect-dask's call into bytes."""
+
+    def submit(self, func: Callable[..., Any], *args: Any, key: Any = None, pure: bool = True,
+               **kwargs: Any) -> Any:
+        dask_kw = {k: kwargs.pop(k) for k in ("workers", "resources", "retries", "priority",
+                                              "fifo_timeout", "allow_other_workers", "actor", "actors")
+                   if k in kwargs}
+        if args or not callable(func) or _has_futures(kwargs):
+            return super().submit(func, *args, key=key, pure=pure, **dask_kw, **kwargs)
+        import cloudpickle
+
+        payload = cloudpickle.dumps(_Call(func, kwargs))
+        name = getattr(func, "__name__", "task")
+        return super().submit(pickle.loads, payload, key=key or f"{name}-{uuid.uuid4().hex}",
+                              pure=False, **dask_kw)
+
+
+class _OpaqueClient(PrefectDaskClient, _OpaqueSubmit):
+    """prefect-dask's client whose task graphs a scheduler without ertchd can read."""
+
+
+class ClusterTaskRunner(DaskTaskRunner):
+    """:class:`prefect_dask.DaskTaskRunner` on an existing scheduler whose environment may lack
+    ertchd (see the module docstring)."""
+
+    @property
+    def client(self) -> PrefectDaskClient:
+        if not self._client and self.address:
+            self._client = self._exit_stack.enter_context(_OpaqueClient(self.address, **self.client_kwargs))
+        return super().client
+
+
+# ---------------------------------------------------------------------------- the API on workers
+@contextmanager
+def api_for_workers(api_url: str) -> Iterator[str]:
+    """Inside this block, the Prefect settings shipped with each task (and the environment of
+    local worker processes started in it) name ``api_url``, so workers report to it instead
+    of starting a temporary server each."""
+    from prefect.settings import PREFECT_API_URL, temporary_settings
+
+    previous = os.environ.get("PREFECT_API_URL")
+    os.environ["PREFECT_API_URL"] = api_url
+    try:
+        with temporary_settings(updates={PREFECT_API_URL: api_url}):
+            yield api_url
+    finally:
+        if previous is None:
+            os.environ.pop("PREFECT_API_URL", None)
+        else:
+            os.environ["PREFECT_API_URL"] = previous
+
+
+def run_api_url() -> tuple[str, bool]:
+    """The API URL workers should use and whether it is this run's temporary server
+    (reachable from this machine only)."""
+    from prefect.context import get_run_context
+    from prefect.settings import PREFECT_API_URL
+
+    url = PREFECT_API_URL.value()
+    if url:
+        return str(url), False
+    return str(get_run_context().client.api_url).rstrip("/"), True
+
+
+# ----------------------------------------------------------------------------- the worker probe
+def probe_worker(api_url: str, store: str, token: str, digest: str) -> dict[str, str]:
+    """Run on a worker: what it lacks of what the trials need (empty dict: nothing).
+
+    Parameters
+    ----------
+    api_url : str
+        The run's Prefect API.
+    store : str
+        The store's address (a path or URL, as the driver has it).
+    token : str
+        Name of the file the driver wrote below ``<store>/.ertchd-probe/``.
+    digest : str
+        The driver's ``ertchd`` code digest.
+    """
+    import httpx
+
+    from flows._store import library_digest, store_fs
+
+    problems: dict[str, str] = {}
+    mine = library_digest()
+    if mine != digest:
+        problems["code"] = (f"runs other ertchd code (digest {mine}, the run's is {digest}); "
+                            "install the same ertchd version on every node")
+    try:
+        httpx.get(f"{api_url.rstrip('/')}/health", timeout=PROBE_TIMEOUT).raise_for_status()
+    except Exception as exc:  # noqa: BLE001 - any failure is the one line below
+        problems["api"] = f"cannot reach the Prefect API at {api_url} ({type(exc).__name__}: {exc})"
+    try:
+        fs, root = store_fs(store)
+        probe_dir = f"{root}/.ertchd-probe"
+        if not fs.exists(f"{probe_dir}/{token}"):
+            problems["store"] = (f"does not see this run's store {store} (the driver's token file is "
+                                 "not there: a different folder of the same name?)")
+        else:
+            mark = f"{probe_dir}/{token}.{uuid.uuid4().hex[:8]}"
+            fs.pipe_file(mark, b"ok")
+            fs.rm_file(mark)
+    except Exception as exc:  # noqa: BLE001
+        problems["store"] = f"cannot use the store {store} ({type(exc).__name__}: {exc})"
+    return problems
+
+
+def check_cluster(client: Any, api_url: str, api_is_temporary: bool, store: str,
+                  log: Callable[[str], None] | None = None) -> list[str]:
+    """Probe every worker of ``client``'s cluster (:func:`probe_worker`) before the trials.
+
+    Returns
+    -------
+    list of str
+        The worker addresses.
+
+    Raises
+    ------
+    flows._rundir.RunFolderError
+        No worker, or a worker that lacks something: one line naming it and the fix.
+    """
+    from flows._store import library_digest, store_fs
+
+    workers = sorted(client.scheduler_info(n_workers=-1).get("workers", {}))
+    if not workers:
+        raise RunFolderError(f"the Dask cluster at {client.scheduler.address} has no workers; start "
+                             f"some with `dask worker {client.scheduler.address}`")
+    fs, root = store_fs(store)
+    token = f"{os.getpid()}-{uuid.uuid4().hex}"
+    token_path = f"{root}/.ertchd-probe/{token}"
+    fs.makedirs(f"{root}/.ertchd-probe", exist_ok=True)
+    fs.pipe_file(token_path, b"ertchd store probe")
+    try:
+        try:
+            found = client.run(probe_worker, api_url, store, token, library_digest())
+        except ModuleNotFoundError as exc:
+            raise RunFolderError(f"a Dask worker cannot import {exc.name!r}: install ertchd (the same "
+                                 "version as here) on every worker node") from None
+    finally:
+        fs.rm_file(token_path)
+    for worker, problems in sorted(found.items()):
+        for what in ("code", "store", "api"):
+            if what not in problems:
+                continue
+            fix = {"code": "",
+                   "store": "; give every node the same store: a shared file system mounted at the same "
+                            "path (--store file:///mnt/shared/ertchd) or an object store (--store s3://...)",
+                   "api": ("; this run's temporary Prefect server listens on this machine only: start "
+                           "`prefect server start --host 0.0.0.0` and run with "
+                           "PREFECT_API_URL=http://<this host>:4200/api" if api_is_temporary else
+                           "; check PREFECT_API_URL and that the server listens on an address the "
+                           "workers reach (prefect server start --host 0.0.0.0)")}[what]
+            raise RunFolderError(f"Dask worker {worker} {problems[what]}{fix}")
+    if log is not None:
+        log(f"Dask cluster {client.scheduler.address}: {len(workers)} worker(s) see the store {store} "
+            f"and report to the Prefect API {api_url}")
+    return workers
