@@ -171,7 +171,8 @@ def run(
                                                           "of the task it names; once per task.")] = None,
     until: Annotated[str, typer.Option(help="Stop after 'experiences', or run to the 'report' "
                                             "(trials, statistics, plans).")] = "report",
-    dask_address: Annotated[str | None, typer.Option(help="Existing Dask scheduler for the trials.")] = None,
+    dask_address: Annotated[str | None, typer.Option(help="Existing Dask scheduler for the trials (README: "
+                                                          "Running on a Dask cluster).")] = None,
     workers: Annotated[int, typer.Option(help="Local Dask workers when no address is given.")] = 2,
     store: Annotated[str | None, typer.Option(help="The stage store: a folder, or a URL every Dask worker "
                                                    "reaches (file:///mnt/shared/ertchd); default "
@@ -207,6 +208,7 @@ def run(
         check_store,
         check_workers,
         open_run_dir,
+        preflight_cluster,
         resume_settings,
     )
 
@@ -246,9 +248,11 @@ def run(
 
             load_scenes([str(f) for f in scene], prof.tasks)
         check_workers(workers)
+        check_store(os.environ["ERTCHD_STORE"])
         if dask_address:
             check_dask_address(dask_address)
-        check_store(os.environ["ERTCHD_STORE"])
+            # Every worker: the same ertchd, the store, the Prefect API (one line if one lacks any).
+            preflight_cluster(dask_address, os.environ["ERTCHD_STORE"])
         out = _run_dir(out, prof.name)
         check_run_dir(out, prof.to_dict(), seed)
         lock = RunLock(out).acquire()

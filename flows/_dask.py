@@ -21,8 +21,8 @@ temporary local one gets for free:
   127.0.0.1 only, so it serves workers on this machine alone.  Prefect has no way to run a
   task without an API: a worker on another machine needs a server it can reach
   (``prefect server start --host 0.0.0.0``).
-* **Every worker must see the same store.**  :func:`check_cluster` runs a probe on every
-  worker before the first trial: the worker's ``ertchd`` code digest equals the driver's,
+* **Every worker must see the same store.**  :func:`flows._rundir.check_cluster` runs a
+  probe on every worker before the first trial: the worker's ``ertchd`` code digest equals the driver's,
   the Prefect API answers, and the store holds a token file the driver wrote just before
   (a worker with a local folder of the same name would otherwise store its trials where
   the driver never looks) and accepts a file.  Any failure is one line naming the worker,
@@ -41,11 +41,6 @@ from typing import Any
 import distributed
 from prefect_dask import DaskTaskRunner
 from prefect_dask.client import PrefectDaskClient
-
-from flows._rundir import RunFolderError
-
-PROBE_TIMEOUT = 5.0
-"""Seconds a worker waits for the Prefect API's health check."""
 
 
 # ------------------------------------------------------------------ tasks the scheduler cannot read
@@ -136,98 +131,3 @@ def run_api_url() -> tuple[str, bool]:
     if url:
         return str(url), False
     return str(get_run_context().client.api_url).rstrip("/"), True
-
-
-# ----------------------------------------------------------------------------- the worker probe
-def probe_worker(api_url: str, store: str, token: str, digest: str) -> dict[str, str]:
-    """Run on a worker: what it lacks of what the trials need (empty dict: nothing).
-
-    Parameters
-    ----------
-    api_url : str
-        The run's Prefect API.
-    store : str
-        The store's address (a path or URL, as the driver has it).
-    token : str
-        Name of the file the driver wrote below ``<store>/.ertchd-probe/``.
-    digest : str
-        The driver's ``ertchd`` code digest.
-    """
-    import httpx
-
-    from flows._store import library_digest, store_fs
-
-    problems: dict[str, str] = {}
-    mine = library_digest()
-    if mine != digest:
-        problems["code"] = (f"runs other ertchd code (digest {mine}, the run's is {digest}); "
-                            "install the same ertchd version on every node")
-    try:
-        httpx.get(f"{api_url.rstrip('/')}/health", timeout=PROBE_TIMEOUT).raise_for_status()
-    except Exception as exc:  # noqa: BLE001 - any failure is the one line below
-        problems["api"] = f"cannot reach the Prefect API at {api_url} ({type(exc).__name__}: {exc})"
-    try:
-        fs, root = store_fs(store)
-        probe_dir = f"{root}/.ertchd-probe"
-        if not fs.exists(f"{probe_dir}/{token}"):
-            problems["store"] = (f"does not see this run's store {store} (the driver's token file is "
-                                 "not there: a different folder of the same name?)")
-        else:
-            mark = f"{probe_dir}/{token}.{uuid.uuid4().hex[:8]}"
-            fs.pipe_file(mark, b"ok")
-            fs.rm_file(mark)
-    except Exception as exc:  # noqa: BLE001
-        problems["store"] = f"cannot use the store {store} ({type(exc).__name__}: {exc})"
-    return problems
-
-
-def check_cluster(client: Any, api_url: str, api_is_temporary: bool, store: str,
-                  log: Callable[[str], None] | None = None) -> list[str]:
-    """Probe every worker of ``client``'s cluster (:func:`probe_worker`) before the trials.
-
-    Returns
-    -------
-    list of str
-        The worker addresses.
-
-    Raises
-    ------
-    flows._rundir.RunFolderError
-        No worker, or a worker that lacks something: one line naming it and the fix.
-    """
-    from flows._store import library_digest, store_fs
-
-    workers = sorted(client.scheduler_info(n_workers=-1).get("workers", {}))
-    if not workers:
-        raise RunFolderError(f"the Dask cluster at {client.scheduler.address} has no workers; start "
-                             f"some with `dask worker {client.scheduler.address}`")
-    fs, root = store_fs(store)
-    token = f"{os.getpid()}-{uuid.uuid4().hex}"
-    token_path = f"{root}/.ertchd-probe/{token}"
-    fs.makedirs(f"{root}/.ertchd-probe", exist_ok=True)
-    fs.pipe_file(token_path, b"ertchd store probe")
-    try:
-        try:
-            found = client.run(probe_worker, api_url, store, token, library_digest())
-        except ModuleNotFoundError as exc:
-            raise RunFolderError(f"a Dask worker cannot import {exc.name!r}: install ertchd (the same "
-                                 "version as here) on every worker node") from None
-    finally:
-        fs.rm_file(token_path)
-    for worker, problems in sorted(found.items()):
-        for what in ("code", "store", "api"):
-            if what not in problems:
-                continue
-            fix = {"code": "",
-                   "store": "; give every node the same store: a shared file system mounted at the same "
-                            "path (--store file:///mnt/shared/ertchd) or an object store (--store s3://...)",
-                   "api": ("; this run's temporary Prefect server listens on this machine only: start "
-                           "`prefect server start --host 0.0.0.0` and run with "
-                           "PREFECT_API_URL=http://<this host>:4200/api" if api_is_temporary else
-                           "; check PREFECT_API_URL and that the server listens on an address the "
-                           "workers reach (prefect server start --host 0.0.0.0)")}[what]
-            raise RunFolderError(f"Dask worker {worker} {problems[what]}{fix}")
-    if log is not None:
-        log(f"Dask cluster {client.scheduler.address}: {len(workers)} worker(s) see the store {store} "
-            f"and report to the Prefect API {api_url}")
-    return workers

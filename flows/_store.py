@@ -320,7 +320,9 @@ def claim_dir(final: str | os.PathLike, resume: bool = False) -> Path:
        is held until the enclosing :func:`entry_scope` (the stage) ends.
     2. If the entry is complete and intact (:func:`complete_entry`), raise
        :class:`EntryComplete`: the stage returns that entry (another run made it meanwhile).
-    3. Otherwise return an empty folder ``.<key>.<run>.partial`` beside ``final``, unique to
+    3. For an object store, if it holds the entry (made on another machine), download it
+       (:func:`fetch_entry`), publish it here and raise :class:`EntryComplete`.
+    4. Otherwise return an empty folder ``.<key>.<run>.partial`` beside ``final``, unique to
        this call.  With ``resume``, the partial folder a killed run left (the newest, if
        several) becomes this folder, so finished parts are kept; other leftovers are removed
        (no live run can be writing them: it would hold the lock).
@@ -355,7 +357,29 @@ def claim_dir(final: str | os.PathLike, resume: bool = False) -> Path:
         shutil.rmtree(p, ignore_errors=True)
     mine.mkdir(parents=True, exist_ok=True)
     scope.work.append(mine)
+    fetched = _fetch_for_claim(final, mine)  # an object store's copy, made by another machine's run
+    if fetched is not None:
+        if (log := scope.log) is not None:
+            log(f"store entry {final.parent.name}/{final.name} was fetched from the object store")
+        raise EntryComplete(FileRef.of(publish_dir(fetched, final)))
     return mine
+
+
+def _fetch_for_claim(final: Path, mine: Path) -> Path | None:
+    """The object store's copy of ``final`` downloaded into a work folder (``mine`` if it is
+    empty, else a new one, and ``mine``'s adopted parts are dropped); None if there is none."""
+    if _object_location(final) is None:
+        return None
+    target = mine if not any(mine.iterdir()) else final.with_name(
+        f".{final.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.partial")
+    target.mkdir(parents=True, exist_ok=True)
+    if fetch_entry(final, target):
+        if target != mine:
+            shutil.rmtree(mine, ignore_errors=True)
+        return target
+    if target != mine:
+        shutil.rmtree(target, ignore_errors=True)
+    return None
 
 
 fresh_dir = claim_dir
@@ -365,7 +389,8 @@ fresh_dir = claim_dir
 def publish_dir(tmp: Path, final: Path) -> Path:
     """Move a completed work folder onto ``final`` and record its digest in the manifest.
 
-    Call while holding the entry (:func:`claim_dir`).  An older ``final`` (a damaged entry
+    Call while holding the entry (:func:`claim_dir`).  For an object store, the entry is then
+    uploaded (:func:`upload_entry`).  An older ``final`` (a damaged entry
     being recomputed) is renamed aside and removed after the new one is in place: readers
     that opened its files keep reading them, and the entry is missing only between two
     renames rather than for a whole ``rmtree``.
@@ -383,6 +408,7 @@ def publish_dir(tmp: Path, final: Path) -> Path:
     part = manifest.with_name(f"{manifest.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
     part.write_text(json.dumps({"sha256": sha256_path(final)}))
     os.replace(part, manifest)
+    upload_entry(final)  # the shared copy, for an object store (nothing otherwise)
     return final
 
 
@@ -455,3 +481,253 @@ def materialize(ref: FileRef, target: Path) -> Path:
         d.parent.mkdir(parents=True, exist_ok=True)
         place_file(s, d)
     return target
+
+
+# ---------------------------------------------------------------------------- object stores
+# A store given by an fsspec URL other than file:// (s3://bucket/ertchd, gs://..., memory://
+# in tests) has no flock and no rename.  The stages still write with local tools (PyBullet,
+# Parquet, Rerun, MCAP), so each machine keeps a local cache of the store (local_root) in
+# which everything above works as on one machine, and the object store is the shared copy:
+#
+# * publish: a finished entry is uploaded below a prefix unique to this writer,
+#   <stage>/<key>/<token>/, and then the manifest <stage>/<key>.json naming that prefix and
+#   every file's SHA-256 is written, last: the manifest is the completion marker, and an
+#   object PUT is all or nothing, so a reader sees a complete entry or none.
+# * first writer wins: a writer that finds a manifest already there (before uploading, or
+#   after, when another run finished first) keeps that entry and deletes its own upload.  Two
+#   writers that both find none and both finish write their manifests one after the other;
+#   each names a complete prefix, and entries are content-addressed by their inputs, so
+#   either one is right (only the Rerun recordings' bytes differ); the other prefix is left
+#   behind, unreferenced.
+# * fetch: a stage whose entry is missing from the local cache downloads the object store's
+#   copy (every file checked against the manifest) instead of computing it.
+# * trials: each finished chunk is one Parquet part, uploaded as one object
+#   (<stage>/<key>/part-<digest>.parquet, named by its trial keys); the run reads them back
+#   into its local cache for the report.
+STORE_CACHE = "store-cache"
+"""Folder below ``ERTCHD_HOME`` holding each machine's cache of an object store."""
+
+
+def is_object_store(address: str) -> bool:
+    """True for an fsspec URL that is not a ``file://`` URL (:func:`local_store_path`)."""
+    return local_store_path(address) is None
+
+
+def local_root(address: str) -> Path:
+    """The folder the stages write into: the store itself for a path or ``file://`` URL,
+    ``ERTCHD_HOME/store-cache/<sha256 of the URL>`` (this machine's cache) for an object store."""
+    local = local_store_path(address)
+    if local is not None:
+        return local
+    home = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).absolute()
+    return home / STORE_CACHE / hashlib.sha256(address.encode()).hexdigest()[:16]
+
+
+def _object_location(local: Path, address: str | None = None) -> tuple[Any, str, str] | None:
+    """(file system, root, relative path) of a local-cache path of the configured object
+    store; None for a store on a file system or a path outside the cache."""
+    address = address or os.environ.get("ERTCHD_STORE", "")
+    if not address or not is_object_store(address):
+        return None
+    try:
+        rel = Path(local).absolute().relative_to(local_root(address))
+    except ValueError:
+        return None
+    fs, root = store_fs(address)
+    return fs, root, rel.as_posix()
+
+
+def _remote_manifest(fs: Any, root: str, rel: str) -> dict[str, Any] | None:
+    try:
+        doc = json.loads(fs.cat_file(f"{root}/{rel}.json"))
+        if isinstance(doc.get("prefix"), str) and isinstance(doc.get("files"), dict):
+            return doc
+    except (FileNotFoundError, ValueError, KeyError, AttributeError):
+        pass
+    return None
+
+
+def upload_entry(final: str | os.PathLike, address: str | None = None) -> str | None:
+    """Publish a finished local-cache entry to the object store (see the comment above).
+
+    Returns
+    -------
+    str or None
+        The URL path of the entry's files in the object store (the prefix the manifest
+        names, possibly another writer's), None when the store is not an object store.
+    """
+    final = Path(final)
+    where = _object_location(final, address)
+    if where is None:
+        return None
+    fs, root, rel = where
+    existing = _remote_manifest(fs, root, rel)
+    if existing is not None:
+        return f"{root}/{rel}/{existing['prefix']}"
+    token = uuid.uuid4().hex[:16]
+    prefix = f"{root}/{rel}/{token}"
+    if not final.is_dir():
+        raise ValueError(f"{final}: store entries are folders")
+    files = {}
+    for name in output_files(FileRef.of(final)):
+        files[name] = sha256_path(final / name)
+        fs.put_file(str(final / name), f"{prefix}/{name}")
+    existing = _remote_manifest(fs, root, rel)
+    if existing is not None:  # another writer finished first: its entry stands
+        fs.rm(prefix, recursive=True)
+        return f"{root}/{rel}/{existing['prefix']}"
+    fs.pipe_file(f"{root}/{rel}.json", json.dumps({"prefix": token, "sha256": sha256_path(final),
+                                                   "files": files}).encode())
+    return prefix
+
+
+def fetch_entry(final: str | os.PathLike, work: str | os.PathLike, address: str | None = None) -> bool:
+    """Download the object store's copy of entry ``final`` into the empty folder ``work``.
+
+    Returns
+    -------
+    bool
+        True when the object store has the entry complete and every file matched its
+        manifest; False (``work`` emptied again) otherwise.
+    """
+    final, work = Path(final), Path(work)
+    where = _object_location(final, address)
+    if where is None:
+        return False
+    fs, root, rel = where
+    doc = _remote_manifest(fs, root, rel)
+    if doc is None:
+        return False
+    prefix = f"{root}/{rel}/{doc['prefix']}"
+    try:
+        for name, digest in doc["files"].items():
+            dst = work / name
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            fs.get_file(f"{prefix}/{name}", str(dst))
+            if sha256_path(dst) != digest:
+                raise ValueError(name)
+    except (OSError, ValueError):
+        shutil.rmtree(work, ignore_errors=True)
+        work.mkdir(parents=True, exist_ok=True)
+        return False
+    return True
+
+
+def shared_location(local: str | os.PathLike, address: str | None = None) -> str:
+    """Where a Dask worker on another machine finds a file or folder of the local cache.
+
+    A path below a store on a file system is itself (every node mounts the store at the
+    same path).  For an object store: the URL of the published copy of a file of an entry
+    (``<stage>/<key>/<token>/<file>``), or of a trial folder (``<stage>/<key>``).
+    """
+    local = Path(local)
+    where = _object_location(local, address)
+    if where is None:
+        return str(local)
+    fs, root, rel = where
+    parts = rel.split("/")
+    if len(parts) > 2:  # a file of a published entry
+        doc = _remote_manifest(fs, root, "/".join(parts[:2]))
+        if doc is None:
+            raise FileNotFoundError(f"{local} is not published in the object store")
+        rel = "/".join([*parts[:2], doc["prefix"], *parts[2:]])
+    return fs.unstrip_protocol(f"{root}/{rel}")
+
+
+def _url_fs(url: str) -> tuple[Any, str] | None:
+    """(file system, path) of an object-store URL; None for a local path or file:// URL."""
+    if "://" not in url or not is_object_store(url):
+        return None
+    import fsspec.core
+
+    return fsspec.core.url_to_fs(url)
+
+
+@contextmanager
+def chunk_folder(folder: str) -> Iterator[str]:
+    """The folder a trial chunk writes its Parquet part into: ``folder`` itself on a file
+    system; for an object store URL, a local temporary folder whose parts are uploaded (one
+    object each) when the block ends without an error."""
+    where = _url_fs(folder)
+    if where is None:
+        yield folder
+        return
+    import tempfile
+
+    fs, path = where
+    with tempfile.TemporaryDirectory(prefix="ertchd-chunk-", dir=_scratch()) as tmp:
+        yield tmp
+        for part in sorted(Path(tmp).glob("part-*.parquet")):
+            fs.put_file(str(part), f"{path}/{part.name}")
+
+
+def read_trials(folder: str, local: str | os.PathLike) -> Path:
+    """The trial folder as a local folder: ``folder`` itself on a file system; for an object
+    store URL, ``local`` (its local cache) after downloading the parts it lacks (a part's name
+    is the digest of its trial keys, so a part of the same name holds the same trials)."""
+    where = _url_fs(folder)
+    if where is None:
+        return Path(folder)
+    fs, path = where
+    local = Path(local)
+    local.mkdir(parents=True, exist_ok=True)
+    for remote in sorted(fs.glob(f"{path}/part-*.parquet")):
+        name = remote.rsplit("/", 1)[-1]
+        if not (local / name).exists():
+            tmp = local / f".{name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+            fs.get_file(remote, str(tmp))
+            os.replace(tmp, local / name)
+    return local
+
+
+def _scratch() -> str:
+    """This process's scratch folder: the Dask worker's ``--local-directory`` on a worker."""
+    try:
+        from distributed import get_worker
+
+        return get_worker().local_directory
+    except (ImportError, ValueError):
+        import tempfile
+
+        return tempfile.gettempdir()
+
+
+def local_copy(path: str) -> str:
+    """A local file for ``path``: itself for a local path, a cached download (below the
+    worker's scratch folder, once per process and file) for an object-store URL."""
+    if _url_fs(path) is None:
+        return path
+    import fsspec
+
+    return fsspec.open_local(f"simplecache::{path}",
+                             simplecache={"cache_storage": str(Path(_scratch()) / "ertchd-store-cache")})
+
+
+def localize_context(context: Any) -> Any:
+    """A :class:`~ertchd.bench.TrialContext` whose databases and models are local files
+    (:func:`local_copy` of each object-store URL in it)."""
+    import dataclasses
+
+    fields = ("human_databases", "rrtc_databases", "gmr_models")
+    if not any(_url_fs(p) for f in fields for p in getattr(context, f).values()):
+        return context
+    return dataclasses.replace(context, **{f: {k: local_copy(p) for k, p in getattr(context, f).items()}
+                                           for f in fields})
+
+
+def done_trial_keys(folder: str) -> set[str]:
+    """Keys of the trials stored in a trial folder (a path, or an object store URL whose
+    parts are read in place, key column only)."""
+    where = _url_fs(folder)
+    if where is None:
+        from ertchd.bench import ResultStore
+
+        return ResultStore(folder).done_keys()
+    import polars as pl
+
+    fs, path = where
+    keys: set[str] = set()
+    for part in fs.glob(f"{path}/part-*.parquet"):
+        with fs.open(part, "rb") as fh:
+            keys.update(pl.read_parquet(fh, columns=["key"])["key"].to_list())
+    return keys

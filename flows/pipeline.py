@@ -42,6 +42,7 @@ from ertchd._progress import finish_progress, progress_listener, report_progress
 from flows._cache import StageCachePolicy, source_digest
 from flows._rundir import (
     RunLock,
+    check_cluster,
     check_dask_address,
     check_run_dir,
     check_store,
@@ -52,12 +53,16 @@ from flows._rundir import (
 from flows._store import (
     EntryLock,
     FileRef,
-    StoreAddressError,
+    chunk_folder,
     claim_dir,
+    done_trial_keys,
     library_digest,
-    local_store_path,
+    local_root,
+    localize_context,
     locked_stage,
     publish_dir,
+    read_trials,
+    shared_location,
     stage_key,
     store_address,
 )
@@ -66,13 +71,9 @@ CHANNELS = ("mocap", "rgb")
 
 
 def store_root() -> Path:
-    """The stage store's folder: ``ERTCHD_STORE`` as a path or ``file://`` URL
-    (:func:`~flows._store.local_store_path`)."""
-    local = local_store_path(store_address())
-    if local is None:
-        raise StoreAddressError(f"--store {store_address()!r}: object stores are not supported yet; "
-                                "use a path or a file:// URL")
-    return local.resolve()
+    """The folder the stages write into (:func:`~flows._store.local_root`): the store itself for
+    a path or ``file://`` URL in ``ERTCHD_STORE``, this machine's cache of an object store."""
+    return local_root(store_address()).resolve()
 
 
 _SOURCES: dict[str, str] = {}
@@ -225,16 +226,16 @@ def trial_chunk(chunk: list, context: Any, folder: str) -> int:
     store is the resume mechanism)."""
     from ertchd.bench import ChunkJob, TrialExecutor
 
-    return ChunkJob(TrialExecutor(context), folder, on_error="record")(chunk)
+    with chunk_folder(folder) as where:  # an object store: written here, uploaded as one object
+        return ChunkJob(TrialExecutor(localize_context(context)), where, on_error="record")(chunk)
 
 
 @flow(name="ertchd-trials")
 def trials(specs: list, context: Any, folder: str, chunk_size: int) -> int:
     """Every trial of ``specs`` not yet stored in ``folder``, in chunks on the task runner."""
-    from ertchd.bench import ResultStore, chunks
+    from ertchd.bench import chunks
 
-    store = ResultStore(folder)
-    done = store.done_keys()
+    done = done_trial_keys(folder)
     todo = [s for s in specs if s.key not in done]
     progress = create_progress_artifact(100.0 * (len(specs) - len(todo)) / max(len(specs), 1),
                                         description="planning trials done")
@@ -271,7 +272,7 @@ def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> Fil
 
     final = _stage_dir("plans", tasks=tasks, context=dataclasses.asdict(context), seed=seed)
     out = claim_dir(final)
-    ex = TrialExecutor(context)
+    ex = TrialExecutor(localize_context(context))
     summary = {}
     for t in tasks:
         problem = ex.problem(t, "condition2", 0)
@@ -309,14 +310,14 @@ def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
     """Workers report to this run's Prefect API instead of each starting a temporary server
     of its own (:func:`flows._dask.api_for_workers`); an existing cluster's workers are
     checked first (:func:`flows._dask.check_cluster`: same code, the store, the API)."""
-    from flows._dask import api_for_workers, check_cluster, run_api_url
+    from flows._dask import api_for_workers, run_api_url
 
     api_url, temporary = run_api_url()
     if dask_address:
         import distributed
 
         with distributed.Client(dask_address, timeout="10s") as client:
-            check_cluster(client, api_url, temporary, store_address(), log=get_run_logger().info)
+            check_cluster(client, store_address(), api_url, temporary, log=print)
     with api_for_workers(api_url):
         yield
 
@@ -452,8 +453,9 @@ def _human_stages(prof: Any, seed: int, code: str, channels: list[str], user: di
             per_channel[ch] = e
         for ch in channels:
             e = per_channel["user" if user else ch]
-            human[f"{t}/{ch}"] = str(Path(e.path) / "database.parquet")
-            gmr[f"{t}/{ch}"] = str(Path(e.path) / "gmr.npz")
+            # Where the trials' workers find them (the object store's copy for one).
+            human[f"{t}/{ch}"] = shared_location(Path(e.path) / "database.parquet")
+            gmr[f"{t}/{ch}"] = shared_location(Path(e.path) / "gmr.npz")
     return human, gmr
 
 
@@ -479,18 +481,19 @@ def _pipeline_body(prof: Any, seed: int, run_dir: Path, dask_address: str | None
                           seed, prof.rrtc_time_limit, prof.rrtc_budget, code, scenes.get(t))
             refs[f"rrtc-experiences/{t}"] = r
             if (Path(r.path) / "database.parquet").exists():  # none if the budget ran out first
-                rrtc[t] = str(Path(r.path) / "database.parquet")
+                rrtc[t] = shared_location(Path(r.path) / "database.parquet")
     context = TrialContext(human_databases=human, rrtc_databases=rrtc, gmr_models=gmr, problem_seed=seed,
                            ertc_radius=prof.ertc_radius, ertc_min_frac=prof.ertc_min_frac,
                            ertc_max_frac=prof.ertc_max_frac, scenes=scenes)
     specs = trial_specs(prof, problem_ids(prof, seed, scenes), seed=seed)
-    folder = store_root() / "trials" / stage_key("trials", profile=prof.to_dict(),
-                                                 context=dataclasses.asdict(context), seed=seed)
+    local = store_root() / "trials" / stage_key("trials", profile=prof.to_dict(),
+                                                context=dataclasses.asdict(context), seed=seed)
+    folder = shared_location(local)  # where the workers write: the folder, or an object store URL
     # One run at a time writes a trial folder; a second one waits and then finds the trials done.
-    with EntryLock(folder, log=get_run_logger().info), _workers_share_this_api(dask_address):
+    with EntryLock(local, log=get_run_logger().info), _workers_share_this_api(dask_address):
         ran = trials.with_options(task_runner=_task_runner(dask_address, workers))(
-            specs, context, str(folder), prof.chunk_size)
-        trials_ref = FileRef.of(folder)
+            specs, context, folder, prof.chunk_size)
+        trials_ref = FileRef.of(read_trials(folder, local))
     meta = {"profile": prof.to_dict(), "seed": seed, "code": code, "trials": len(specs)}
     if user:
         meta["demonstrations"] = {t: u["fingerprint"] for t, u in user.items()}

@@ -128,17 +128,16 @@ def test_trials_on_a_hand_started_cluster_land_in_the_store(prefect_home, cluste
 def test_a_worker_that_cannot_reach_the_api_is_refused_in_one_line(prefect_home, cluster, tmp_path):
     import distributed
 
-    from flows._dask import check_cluster
-    from flows._rundir import RunFolderError
+    from flows._rundir import RunFolderError, check_cluster
 
     with distributed.Client(cluster["address"], timeout="30s") as client:
         with pytest.raises(RunFolderError, match=r"^Dask worker tcp://127\.0\.0\.1:\d+ cannot reach the "
                                                  r"Prefect API at http://127\.0\.0\.1:9/api .*prefect server "
                                                  r"start --host 0\.0\.0\.0") as err:
-            check_cluster(client, "http://127.0.0.1:9/api", True, str(tmp_path))
+            check_cluster(client, str(tmp_path), "http://127.0.0.1:9/api", True)
         assert "\n" not in str(err.value)
         # The store check: a worker that sees no token file (here: another store) is refused.
-        from flows._dask import probe_worker
+        from flows._rundir import probe_worker
 
         problems = client.run(probe_worker, "http://127.0.0.1:9/api", str(tmp_path / "elsewhere"), "nope",
                               "digest")

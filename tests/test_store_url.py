@@ -1,0 +1,151 @@
+"""The store addressed by URL: paths and file:// URLs are folders (as on one machine), other
+fsspec URLs are object stores (memory:// here) with a local cache per machine, publish-once
+entries (manifest last, first writer wins) and trial parts uploaded one object each."""
+
+from __future__ import annotations
+
+import json
+import uuid
+from pathlib import Path
+
+import pytest
+
+import flows._store as store
+from flows._rundir import RunFolderError, check_store
+
+
+@pytest.fixture
+def object_store(tmp_path, monkeypatch):
+    """A fresh memory:// store and this "machine's" home (its local cache lives there)."""
+    import fsspec
+
+    address = f"memory://ertchd-{uuid.uuid4().hex[:8]}"
+    monkeypatch.setenv("ERTCHD_STORE", address)
+    monkeypatch.setenv("ERTCHD_HOME", str(tmp_path / "machine-a"))
+    yield address
+    fs = fsspec.filesystem("memory")
+    root = store.store_fs(address)[1]
+    if fs.exists(root):
+        fs.rm(root, recursive=True)
+
+
+def _stage(final: Path, text: str, recording: bytes = b"rrd") -> store.FileRef:
+    """A stage that writes two files into its claimed work folder and publishes them."""
+    def fn() -> store.FileRef:
+        work = store.claim_dir(final)
+        (work / "data.txt").write_text(text)
+        (work / "recordings").mkdir()
+        (work / "recordings" / "x.rrd").write_bytes(recording)
+        return store.FileRef.of(store.publish_dir(work, final))
+
+    return store.locked_stage(fn)()
+
+
+def test_paths_and_file_urls_are_folders(tmp_path):
+    assert store.local_store_path(str(tmp_path / "s")) == tmp_path / "s"
+    assert store.local_store_path((tmp_path / "s").as_uri()) == tmp_path / "s"
+    assert store.local_store_path("file:///mnt/shared/ertchd") == Path("/mnt/shared/ertchd")
+    assert store.local_store_path("s3://bucket/ertchd") is None
+    assert store.local_root(str(tmp_path / "s")) == tmp_path / "s"
+    with pytest.raises(store.StoreAddressError, match="not a host"):
+        store.local_store_path("file://nas/ertchd")
+    assert check_store((tmp_path / "new" / "store").as_uri()) == (tmp_path / "new" / "store").as_uri()
+    with pytest.raises(RunFolderError, match=r"^file://nas/ertchd.*not a host|--store 'file://nas/ertchd'"):
+        check_store("file://nas/ertchd")
+
+
+def test_an_object_store_that_cannot_be_used_is_one_line(object_store):
+    assert check_store(object_store) == object_store
+    with pytest.raises(RunFolderError) as err:
+        check_store("nosuchprotocol://bucket/ertchd")
+    assert "\n" not in str(err.value) and "nosuchprotocol://bucket/ertchd" in str(err.value)
+
+
+def test_entries_are_published_once_and_fetched_by_another_machine(object_store, tmp_path, monkeypatch):
+    fs, root = store.store_fs(object_store)
+    cache_a = store.local_root(object_store)
+    assert cache_a.is_relative_to(tmp_path / "machine-a")
+    final_a = cache_a / "feature" / "k1"
+    ref_a = _stage(final_a, "one")
+    manifest = json.loads(fs.cat_file(f"{root}/feature/k1.json"))  # written last: the completion marker
+    assert sorted(manifest["files"]) == ["data.txt", "recordings/x.rrd"]
+    assert manifest["sha256"] == ref_a.sha256
+    assert fs.cat_file(f"{root}/feature/k1/{manifest['prefix']}/data.txt") == b"one"
+
+    # Machine B (another home, so another cache) finds the entry in the object store.
+    monkeypatch.setenv("ERTCHD_HOME", str(tmp_path / "machine-b"))
+    cache_b = store.local_root(object_store)
+    assert cache_b != cache_a
+    computed = []
+
+    def fn() -> store.FileRef:
+        store.claim_dir(cache_b / "feature" / "k1")
+        computed.append(True)  # not reached: the entry is fetched
+        raise AssertionError
+
+    ref_b = store.locked_stage(fn)()
+    assert not computed
+    assert Path(ref_b.path) == cache_b / "feature" / "k1"
+    assert ref_b.sha256 == ref_a.sha256 and (cache_b / "feature" / "k1" / "data.txt").read_text() == "one"
+
+    # First writer wins: publishing the same key again (other recording bytes) keeps the first.
+    other = cache_b / "feature" / "k1"
+    (other / "recordings" / "x.rrd").write_bytes(b"other rrd")
+    prefix = store.upload_entry(other)
+    assert prefix == f"{root}/feature/k1/{manifest['prefix']}"
+    assert len(fs.ls(f"{root}/feature/k1")) == 1
+    assert fs.cat_file(f"{prefix}/recordings/x.rrd") == b"rrd"
+    assert store.shared_location(cache_b / "feature" / "k1" / "data.txt") == \
+        fs.unstrip_protocol(f"{root}/feature/k1/{manifest['prefix']}/data.txt")
+
+
+def test_a_damaged_shared_copy_is_not_fetched(object_store, tmp_path, monkeypatch):
+    fs, root = store.store_fs(object_store)
+    _stage(store.local_root(object_store) / "feature" / "k2", "good")
+    manifest = json.loads(fs.cat_file(f"{root}/feature/k2.json"))
+    fs.pipe_file(f"{root}/feature/k2/{manifest['prefix']}/data.txt", b"bit rot")
+    monkeypatch.setenv("ERTCHD_HOME", str(tmp_path / "machine-b"))
+    final = store.local_root(object_store) / "feature" / "k2"
+    work = final.with_name(".k2.test.partial")
+    work.mkdir(parents=True)
+    assert not store.fetch_entry(final, work)
+    assert list(work.iterdir()) == []  # nothing half-downloaded is left
+
+
+def test_trial_parts_go_to_the_object_store_and_come_back(object_store, tmp_path):
+    from ertchd.bench import ChunkJob, ResultStore, TrialSpec
+
+    fs, root = store.store_fs(object_store)
+    url = fs.unstrip_protocol(f"{root}/trials/t1")
+    assert store.shared_location(store.local_root(object_store) / "trials" / "t1") == url
+    specs = [TrialSpec(task="box_place", condition="condition2", problem_id=f"box_place/c2/{i:03d}",
+                       problem_index=i, repeat=0, planner="P", seed=i, time_limit=1.0) for i in range(2)]
+
+    def execute(spec):
+        return {"status": "EXACT", "solved": True, "time_s": 0.1, "state_checks": 10 + spec.seed,
+                "motion_checks": 1, "n_waypoints": 2, "tree_start": 1, "tree_goal": 1}
+
+    for chunk in (specs[:1], specs[1:]):
+        with store.chunk_folder(url) as folder:
+            assert not folder.startswith("memory:")
+            ChunkJob(execute, folder)(chunk)
+    assert len(fs.glob(f"{root}/trials/t1/part-*.parquet")) == 2
+    assert store.done_trial_keys(url) == {s.key for s in specs}
+    local = store.read_trials(url, tmp_path / "cache" / "t1")
+    table = ResultStore(local).table()
+    assert table["state_checks"].to_list() == [10, 11]
+    assert store.read_trials(str(tmp_path / "plain"), tmp_path / "unused") == tmp_path / "plain"
+
+
+def test_a_trial_context_of_urls_becomes_local_files(object_store, tmp_path):
+    from ertchd.bench import TrialContext
+
+    fs, root = store.store_fs(object_store)
+    fs.pipe_file(f"{root}/experiences/k/p/database.parquet", b"parquet bytes")
+    url = fs.unstrip_protocol(f"{root}/experiences/k/p/database.parquet")
+    ctx = TrialContext(human_databases={"box_place/mocap": url}, gmr_models={"box_place/mocap": "/a/gmr.npz"})
+    local = store.localize_context(ctx)
+    assert Path(local.human_databases["box_place/mocap"]).read_bytes() == b"parquet bytes"
+    assert local.gmr_models == ctx.gmr_models  # a path stays a path
+    plain = TrialContext(human_databases={"box_place/mocap": "/x/database.parquet"})
+    assert store.localize_context(plain) is plain
