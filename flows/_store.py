@@ -728,6 +728,11 @@ def done_trial_keys(folder: str) -> set[str]:
     fs, path = where
     keys: set[str] = set()
     for part in fs.glob(f"{path}/part-*.parquet"):
-        with fs.open(part, "rb") as fh:
-            keys.update(pl.read_parquet(fh, columns=["key"])["key"].to_list())
+        try:
+            with fs.open(part, "rb") as fh:
+                keys.update(pl.read_parquet(fh, columns=["key"])["key"].to_list())
+        except Exception as exc:  # noqa: BLE001 - a damaged part must not stop a resume (as ResultStore)
+            import warnings
+
+            warnings.warn(f"skipping unreadable result part {part}: {exc}", RuntimeWarning, stacklevel=2)
     return keys

@@ -149,3 +149,25 @@ def test_a_trial_context_of_urls_becomes_local_files(object_store, tmp_path):
     assert local.gmr_models == ctx.gmr_models  # a path stays a path
     plain = TrialContext(human_databases={"box_place/mocap": "/x/database.parquet"})
     assert store.localize_context(plain) is plain
+
+
+def test_a_writer_that_finishes_second_keeps_the_first_entry(object_store, monkeypatch):
+    """Two machines computed the same entry at once: the one whose manifest came first stands,
+    the other removes its upload (nothing mixed, nothing left behind)."""
+    fs, root = store.store_fs(object_store)
+    real_put = type(fs).put_file
+    calls = []
+
+    def put_file(self, lpath, rpath, *args, **kwargs):
+        if not calls:  # the other writer publishes while this one uploads its first file
+            self.pipe_file(f"{root}/feature/k3/theirs/data.txt", b"theirs")
+            self.pipe_file(f"{root}/feature/k3.json", json.dumps(
+                {"prefix": "theirs", "sha256": "x", "files": {"data.txt": "y"}}).encode())
+        calls.append(rpath)
+        return real_put(self, lpath, rpath, *args, **kwargs)
+
+    monkeypatch.setattr(type(fs), "put_file", put_file)
+    _stage(store.local_root(object_store) / "feature" / "k3", "mine")
+    assert calls  # this writer did upload, and then saw the other's manifest
+    assert json.loads(fs.cat_file(f"{root}/feature/k3.json"))["prefix"] == "theirs"
+    assert [p.rsplit("/", 1)[-1] for p in fs.ls(f"{root}/feature/k3", detail=False)] == ["theirs"]
