@@ -309,7 +309,7 @@ def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, *
 def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
     """Workers report to this run's Prefect API instead of each starting a temporary server
     of its own (:func:`flows._dask.api_for_workers`); an existing cluster's workers are
-    checked first (:func:`flows._dask.check_cluster`: same code, the store, the API)."""
+    checked first (:func:`flows._rundir.check_cluster`: same code, the store, the API)."""
     from flows._dask import api_for_workers, run_api_url
 
     api_url, temporary = run_api_url()

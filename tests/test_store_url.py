@@ -171,3 +171,22 @@ def test_a_writer_that_finishes_second_keeps_the_first_entry(object_store, monke
     assert calls  # this writer did upload, and then saw the other's manifest
     assert json.loads(fs.cat_file(f"{root}/feature/k3.json"))["prefix"] == "theirs"
     assert [p.rsplit("/", 1)[-1] for p in fs.ls(f"{root}/feature/k3", detail=False)] == ["theirs"]
+
+
+@pytest.mark.parametrize(("store_arg", "detail"), [
+    ("nosuchprotocol://bucket/x", "nosuchprotocol://bucket/x"),
+    ("file://nas/ertchd", "not a host"),
+])
+def test_run_refuses_a_store_it_cannot_use_in_one_line(store_arg, detail, tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from ertchd.cli import app
+
+    monkeypatch.setenv("ERTCHD_HOME", str(tmp_path / "home"))
+    monkeypatch.setenv("ERTCHD_STORE", str(tmp_path / "home" / "store"))  # restored after --store set it
+    res = CliRunner().invoke(app, ["run", "--profile", "tiny", "--out", str(tmp_path / "run"),
+                                   "--store", store_arg])
+    assert res.exit_code == 2, res.output
+    err = res.stderr.strip().splitlines()
+    assert len(err) == 1 and detail in err[0] and "Traceback" not in res.output
+    assert not (tmp_path / "run").exists()
