@@ -14,8 +14,9 @@ temporary local one gets for free:
   chunks have none); others go as prefect-dask sends them.
 * **Task runs report to the run's Prefect API.**  prefect-dask ships the driver's Prefect
   settings with each task, and the worker enters them before it makes a client
-  (``prefect.context.hydrated_context``); with no API URL in them, every worker process
-  starts a temporary API server of its own (uvicorn on 127.0.0.1, its own database, its task
+  (``prefect.context.hydrated_context``); with no API URL in them and none in its own
+  environment (a hand-started worker has none), every worker process starts a temporary API
+  server of its own (uvicorn on 127.0.0.1, its own database, its task
   runs invisible in the run's UI).  :func:`api_for_workers` puts the API URL into the shipped
   settings: ``PREFECT_API_URL`` when set, else this run's temporary server, which listens on
   127.0.0.1 only, so it serves workers on this machine alone.  Prefect has no way to run a
