@@ -8,26 +8,27 @@ temporary local one gets for free:
   submitted by prefect-dask carries the task, its parameters and the parent flow by
   reference to ``flows.pipeline`` and ``ertchd``: a scheduler without ertchd fails with
   "Error during deserialization of the task graph".  :class:`ClusterTaskRunner` submits each
-  task as ``pickle.loads(payload)``, where unpickling ``payload`` on the worker *runs* the
-  task (:class:`_Call`'s ``__reduce__``): the scheduler sees a standard-library function and
-  a byte string.  Only tasks without Dask futures in their arguments are wrapped (the trial
-  chunks have none); others go as prefect-dask sends them.
+  task as ``pickle.loads(payload)``, where unpickling ``payload`` *runs* the task
+  (:class:`_Call`'s ``__reduce__``): the scheduler sees a standard-library function and a
+  byte string, and the worker calls that function like any task, in its thread pool.  Only
+  tasks without Dask futures in their arguments are wrapped (the trial chunks have none);
+  others go as prefect-dask sends them.
 * **Task runs report to the run's Prefect API.**  prefect-dask ships the driver's Prefect
   settings with each task, and the worker enters them before it makes a client
   (``prefect.context.hydrated_context``); with no API URL in them and none in its own
-  environment (a hand-started worker has none), every worker process starts a temporary API
-  server of its own (uvicorn on 127.0.0.1, its own database, its task
-  runs invisible in the run's UI).  :func:`api_for_workers` puts the API URL into the shipped
-  settings: ``PREFECT_API_URL`` when set, else this run's temporary server, which listens on
+  environment (a hand-started worker has none), every worker process starts a temporary
+  API server of its own (uvicorn on 127.0.0.1, its own database, its task runs invisible in
+  the run's UI).  :func:`api_for_workers` puts the API URL into the shipped settings:
+  ``PREFECT_API_URL`` when set, else this run's temporary server, which listens on
   127.0.0.1 only, so it serves workers on this machine alone.  Prefect has no way to run a
   task without an API: a worker on another machine needs a server it can reach
   (``prefect server start --host 0.0.0.0``).
 * **Every worker must see the same store.**  :func:`flows._rundir.check_cluster` runs a
-  probe on every worker before the first trial: the worker's ``ertchd`` code digest equals the driver's,
-  the Prefect API answers, and the store holds a token file the driver wrote just before
-  (a worker with a local folder of the same name would otherwise store its trials where
-  the driver never looks) and accepts a file.  Any failure is one line naming the worker,
-  the problem and the fix.
+  probe on every worker before the first trial: the worker's ``ertchd`` code digest equals
+  the driver's, the Prefect API answers, and the store holds a token file the driver wrote
+  just before (a worker with a local folder of the same name would otherwise store its
+  trials where the driver never looks) and accepts a file.  Any failure is one line naming
+  the worker, the problem and the fix.
 """
 
 from __future__ import annotations

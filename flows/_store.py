@@ -16,6 +16,12 @@ run that finds the entry complete and intact once it holds the lock reuses it in
 its result.  The kernel drops a lock when its process dies (even by ``kill -9``); the
 partial folder a killed run left behind is adopted by the next writer of that entry
 (``resume=True``) or removed.
+
+The store's address (``ERTCHD_STORE``, ``ertchd run --store``) is a path or a ``file://`` URL
+(a folder: everything above, also on a shared file system for a Dask cluster) or another
+fsspec URL, an object store (``s3://bucket/ertchd``): then the folder above is this machine's
+cache of it, finished entries are uploaded once and fetched by other machines, and trial
+parts go straight to it (see "object stores" below).
 """
 
 from __future__ import annotations
