@@ -312,14 +312,22 @@ def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
     checked first (:func:`flows._rundir.check_cluster`: same code, the store, the API)."""
     from flows._dask import api_for_workers, run_api_url
 
-    api_url, temporary = run_api_url()
     if dask_address:
-        import distributed
-
-        with distributed.Client(dask_address, timeout="10s") as client:
-            check_cluster(client, store_address(), api_url, temporary, log=print)
-    with api_for_workers(api_url):
+        _check_cluster(dask_address)
+    with api_for_workers(run_api_url()[0]):
         yield
+
+
+def _check_cluster(dask_address: str, log: Callable[[str], None] | None = print) -> None:
+    """Every worker of the cluster at ``dask_address`` runs this ertchd, sees the store and
+    reaches this run's Prefect API (:func:`flows._rundir.check_cluster`)."""
+    import distributed
+
+    from flows._dask import run_api_url
+
+    api_url, temporary = run_api_url()
+    with distributed.Client(dask_address, timeout="10s") as client:
+        check_cluster(client, store_address(), api_url, temporary, log=log)
 
 
 def _task_runner(dask_address: str | None, workers: int) -> Any:
@@ -396,9 +404,10 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
         raise ValueError(f"until={until!r}: choose one of {', '.join(UNTIL)}")
     user = _scan_demos(demos, prof.tasks, tracker)
     scene_texts = load_scenes(scenes, prof.tasks)
+    check_store(store_address())
     if dask_address:
         check_dask_address(dask_address)
-    check_store(store_address())
+        _check_cluster(dask_address, log=None)  # before the first stage (a served run has no CLI check)
     run_dir = Path(out or Path("runs") / f"{prof.name}-{_dt.datetime.now():%Y%m%d-%H%M%S}").absolute()
     check_run_dir(run_dir, prof.to_dict(), seed)
     with RunLock(run_dir):
