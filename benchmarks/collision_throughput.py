@@ -20,7 +20,8 @@ import numpy as np
 import pybullet as pb
 
 from ertchd.robot import JOINT_LIMITS
-from ertchd.world import TASK_NAMES, World, build_scene
+from ertchd.tasks import TASK_NAMES, build_scene
+from ertchd.world import World
 
 
 def rate(fn, items) -> float:

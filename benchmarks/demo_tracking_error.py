@@ -38,7 +38,6 @@ import numpy as np
 import polars as pl
 
 from ertchd.demo import (
-    DEMO_DURATIONS,
     load_demonstrations,
     read_truth,
     record_demonstrations,
@@ -50,7 +49,7 @@ from ertchd.demo import (
 from ertchd.demo._stage import TRUTH_RATE_HZ, _demo_seeds  # the stage's own seeding, to re-simulate
 from ertchd.demo._tasks import held_object_path_clearance, outline_gap
 from ertchd.feature import average_feature
-from ertchd.world import TASK_NAMES
+from ertchd.tasks import TASK_NAMES, get_task
 
 PAPER = {"x": 0.045, "y": 0.154, "z": 0.024, "pitch": 0.051, "yaw": 0.038}
 AXES = [("x", "cm", 100.0), ("y", "cm", 100.0), ("z", "cm", 100.0),
@@ -68,7 +67,7 @@ def _stage_trial(task: str, target: int, trial: int, seed: int, truth: pl.DataFr
     stored truth, so the person's grasp used for the held-object path is the demo's.
     """
     tr = simulate_trials(task_outline(task, target), 1, _demo_seeds(seed, task, target, trial)[0],
-                         TRUTH_RATE_HZ, duration_range=DEMO_DURATIONS[task])[0]
+                         TRUTH_RATE_HZ, duration_range=get_task(task).demo_durations)[0]
     stored = next(iter(split_demos(truth).values()))
     if not np.allclose(stored.wrist, tr.wrist, atol=1e-9):
         raise RuntimeError(f"{task} t{target} r{trial}: re-simulated trial differs from truth.parquet")

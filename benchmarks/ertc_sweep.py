@@ -35,15 +35,14 @@ from typing import Any
 
 from ertchd.bench import (
     CHANNEL_OF_CONDITION,
-    CONDITIONS,
     PAPER_TIME_LIMITS,
-    TASKS,
     TrialContext,
     TrialExecutor,
     TrialSpec,
     trial_seed,
 )
 from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS
+from ertchd.tasks import CONDITIONS, TASK_NAMES
 
 RADII = (5.0, 10.0, 20.0)
 FRACS = ((0.05, 0.10), (0.02, 0.05), (0.10, 0.20))
@@ -228,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--database", action="append", default=[], metavar="KEY=PATH",
                     help="a database (KEY task/channel, or task with --rrtc); repeatable")
     ap.add_argument("--rrtc", action="store_true", help="sweep ERTC-RRTC on its RRT-Connect databases")
-    ap.add_argument("--tasks", default=",".join(TASKS), help="comma-separated (default: all three)")
+    ap.add_argument("--tasks", default=",".join(TASK_NAMES), help="comma-separated (default: all three)")
     ap.add_argument("--conditions", default=",".join(CONDITIONS), help="comma-separated (default: both)")
     ap.add_argument("--problems", type=int, default=5, help="first N problems per task and condition")
     ap.add_argument("--repeats", type=int, default=1, help="runs per problem and setting")
@@ -249,9 +248,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--time-scale must be > 0")
     tasks = [t for t in args.tasks.split(",") if t]
     conds = [c for c in args.conditions.split(",") if c]
-    bad = [t for t in tasks if t not in TASKS] + [c for c in conds if c not in CONDITIONS]
+    bad = [t for t in tasks if t not in TASK_NAMES] + [c for c in conds if c not in CONDITIONS]
     if bad:
-        ap.error(f"unknown task/condition {bad}; tasks {list(TASKS)}, conditions {list(CONDITIONS)}")
+        ap.error(f"unknown task/condition {bad}; tasks {list(TASK_NAMES)}, conditions {list(CONDITIONS)}")
     if args.run is None and not args.database:
         ap.error("give a run folder or --database KEY=PATH")
     dbs = databases(args.run, args.database, args.rrtc)

@@ -37,7 +37,8 @@ from ertchd.experience import ExperienceDatabase, build_human_database
 from ertchd.feature import average_feature
 from ertchd.planners import map_experience
 from ertchd.robot import ik_family
-from ertchd.world import PROBLEM_FAMILY, World, problem_set
+from ertchd.tasks import PROBLEM_FAMILY, problem_set
+from ertchd.world import World
 
 OLD_START_SPREAD = (0.03, 0.03, 0.03, 0.05, 0.05)
 

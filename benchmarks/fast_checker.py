@@ -44,7 +44,8 @@ from collections import defaultdict
 import numpy as np
 
 from ertchd.robot import JOINT_LIMITS
-from ertchd.world import TASK_NAMES, PathAuditor, World, _fast, problem_set, scripted_path
+from ertchd.tasks import TASK_NAMES, problem_set, scripted_path
+from ertchd.world import PathAuditor, World, _fast
 
 LO, HI = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
 
@@ -205,8 +206,8 @@ class _CpuTimed:
 
 
 def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float]) -> None:
-    from ertchd.bench._setup import planner_problem
     from ertchd.planners import ERTC, RRTConnect
+    from ertchd.world import planner_problem
 
     print(f"\n== planning (first {n_problems} nominal problems per task, seeds 0..{n_seeds - 1}; "
           f"time limits {limits})")

@@ -51,12 +51,13 @@ from typing import Any
 
 import numpy as np
 
-from ertchd.bench import PAPER_TIME_LIMITS, planner_problem
+from ertchd.bench import PAPER_TIME_LIMITS
 from ertchd.experience import ExperienceDatabase, build_human_database, fit_gmr, load_gmr
 from ertchd.planners import GMRRRT, GaussianMixtureRegression
 from ertchd.planners._gmrrrt import SAMPLING_RULES, GMRSampler
 from ertchd.robot import JOINT_LIMITS
-from ertchd.world import TASK_NAMES, PathAuditor, World, problem_set
+from ertchd.tasks import TASK_NAMES, problem_set
+from ertchd.world import PathAuditor, World, planner_problem
 
 HEARTBEAT_S = 30.0
 END_PHASE = 0.9

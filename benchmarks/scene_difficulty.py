@@ -30,9 +30,9 @@ import numpy as np
 
 def _trial(args: tuple[str, int, int]) -> dict:
     task, index, seed = args
-    from ertchd.bench import planner_problem
     from ertchd.planners import OMPLPlanner
-    from ertchd.world import PathAuditor, World, get_task, problem_set
+    from ertchd.tasks import get_task, problem_set
+    from ertchd.world import PathAuditor, World, planner_problem
 
     p = problem_set(task, "condition2").problems[index]
     with World(p.scene) as world:
@@ -57,7 +57,7 @@ def main() -> None:
     ap.add_argument("--merge", type=Path, nargs="*", default=None,
                     help="combine these result files instead of running")
     args = ap.parse_args()
-    from ertchd.world import get_task
+    from ertchd.tasks import get_task
 
     if args.merge:
         rows = [r for f in args.merge for r in json.loads(f.read_text())["trials"]]

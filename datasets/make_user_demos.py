@@ -28,7 +28,7 @@ import tempfile
 from pathlib import Path
 
 from ertchd.demo import read_tracks, record_demonstrations
-from ertchd.world import TASK_NAMES, get_task
+from ertchd.tasks import TASK_NAMES, get_task
 
 
 def write_user_demos(out: Path, task: str, n_demos: int, n_videos: int, seed: int = 0,

@@ -30,12 +30,12 @@ from ertchd.demo import (  # noqa: E402
     open_video,
     record_demonstrations,  # noqa: E402
 )
-from ertchd.experience import build_human_database, fit_feature_dmp, task_frame  # noqa: E402
+from ertchd.experience import build_human_database, fit_feature_dmp  # noqa: E402
 from ertchd.feature import FEATURE_COLUMNS, average_feature  # noqa: E402
 from ertchd.robot import fk  # noqa: E402
-from ertchd.world import TASK_NAMES, problem_set  # noqa: E402
+from ertchd.tasks import TASK_NAMES, problem_set, task_frame  # noqa: E402
+from ertchd.tasks._report import CAMERAS  # noqa: E402
 from ertchd.world._render import render_scene  # noqa: E402
-from ertchd.world._report import CAMERAS  # noqa: E402
 
 OUT = Path(__file__).parent / "images"
 

@@ -132,8 +132,9 @@ def scenes(
     render: Annotated[bool, typer.Option(help="Write a PNG of each nominal scene.")] = True,
 ) -> None:
     """Build the problem sets of both conditions, check the nominal ones, render the scenes."""
-    from ertchd.world import TASK_NAMES, SceneSpecError
-    from ertchd.world._report import build_problem_sets
+    from ertchd.tasks import TASK_NAMES
+    from ertchd.tasks._report import build_problem_sets
+    from ertchd.world import SceneSpecError
 
     if n_condition1 < 1:
         raise CliError(f"--n-condition1 must be a positive number of problems per task, got {n_condition1}")
@@ -435,7 +436,7 @@ class ImportFormat(StrEnum):
 
 
 def _check_task(task: str) -> str:
-    from ertchd.world import TASK_NAMES
+    from ertchd.tasks import TASK_NAMES
 
     if task not in TASK_NAMES:
         raise typer.BadParameter(f"unknown task {task!r}; choose one of {', '.join(TASK_NAMES)}",

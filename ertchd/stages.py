@@ -26,6 +26,16 @@ from typing import Any
 import numpy as np
 
 from ertchd._progress import report_progress
+from ertchd.demo import DemoDataError, import_user_demonstrations, load_demonstrations, record_demonstrations
+from ertchd.experience import build_human_database, fit_feature_dmp, fit_gmr, save_gmr
+from ertchd.feature import average_feature
+from ertchd.record import (
+    write_demonstration_recordings,
+    write_experience_recordings,
+    write_feature_recordings,
+)
+from ertchd.tasks import build_scene, get_task, task_frame, task_from_scene
+from ertchd.world import SceneSpec
 
 __all__ = ["demonstrations_stage", "experiences_stage", "feature_stage", "task_from_scene_text",
            "user_demonstrations_stage"]
@@ -45,10 +55,6 @@ def demonstrations_stage(task: str, channel: str, out: Path, *, trials_per_targe
     Resumable: a rerun into the same ``out`` skips the finished demos.  Returns the number of
     demonstrations.
     """
-    from ertchd.demo import record_demonstrations
-    from ertchd.record import write_demonstration_recordings
-    from ertchd.world import get_task
-
     key = f"demonstrations {task}/{channel}"
     report_progress(key, 0, get_task(task).n_targets * trials_per_target)  # the clock starts now
     record_demonstrations(task, channel, out / "demos", trials_per_target=trials_per_target, seed=seed,
@@ -64,9 +70,6 @@ def user_demonstrations_stage(demos: Any, out: Path) -> int:
 
     Resumable like :func:`demonstrations_stage`.  Returns the number of demonstrations.
     """
-    from ertchd.demo import import_user_demonstrations
-    from ertchd.record import write_demonstration_recordings
-
     key = f"demonstrations {demos.task}/user"
     report_progress(key, 0, len(demos.demos))
     import_user_demonstrations(demos, out / "demos",
@@ -78,8 +81,6 @@ def user_demonstrations_stage(demos: Any, out: Path) -> int:
 
 def _task(task: Any) -> tuple[Any, str]:
     """``task`` (a name, or the TaskDef of a user's scene) and its name."""
-    from ertchd.world import get_task
-
     return task, get_task(task).name
 
 
@@ -88,7 +89,6 @@ def task_from_scene_text(scene: str | None, task: str) -> Any:
     its JSON text (checked before the run; plain text so it pickles and enters cache keys)."""
     if scene is None:
         return task
-    from ertchd.world import SceneSpec, task_from_scene
 
     tdef = task_from_scene(SceneSpec.from_json(scene), check=False)
     if tdef.name != task:
@@ -119,11 +119,6 @@ def feature_stage(task: Any, demos: Path, out: Path) -> Any:
     ertchd.demo.DemoDataError
         A folder without demonstrations, or demonstrations of another task.
     """
-    from ertchd.demo import DemoDataError, load_demonstrations
-    from ertchd.experience import fit_feature_dmp, task_frame
-    from ertchd.feature import average_feature
-    from ertchd.record import write_feature_recordings
-
     task, name = _task(task)
     demo_list = load_demonstrations(demos)
     if not demo_list:
@@ -168,10 +163,6 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
     -------
     ertchd.experience.GenerationResult
     """
-    from ertchd.experience import build_human_database, fit_gmr, save_gmr
-    from ertchd.record import write_experience_recordings
-    from ertchd.world import build_scene
-
     with np.load(feature) as z:
         mean = z["mean"]
     db, result = build_human_database(task, channel, mean, n=n, seed=seed)

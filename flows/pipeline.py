@@ -266,9 +266,9 @@ def report(trials_ref: FileRef, meta: dict, code: str) -> FileRef:
 @_stage_task("plans")
 def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> FileRef:
     """One ERTC-HD plan per task on its first nominal problem, recorded in its scene."""
-    from ertchd.bench import TrialExecutor, planner_problem
+    from ertchd.bench import TrialExecutor
     from ertchd.record import write_plan_recording
-    from ertchd.world import PathAuditor, World
+    from ertchd.world import PathAuditor, World, planner_problem
 
     final = _stage_dir("plans", tasks=tasks, context=dataclasses.asdict(context), seed=seed)
     out = claim_dir(final)
@@ -418,7 +418,8 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
 def load_scenes(scenes: list[str] | None, tasks: Any) -> dict[str, str]:
     """Task name → checked scene JSON text of each of a user's scene files."""
     from ertchd.bench import user_scenes
-    from ertchd.world import SceneSpecError, load_scene_file
+    from ertchd.tasks import load_scene_file
+    from ertchd.world import SceneSpecError
 
     tdefs = [load_scene_file(f) for f in scenes or ()]
     for f, tdef in zip(scenes or (), tdefs, strict=True):

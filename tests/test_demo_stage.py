@@ -12,7 +12,6 @@ from typer.testing import CliRunner
 
 from ertchd.cli import app
 from ertchd.demo import (
-    DEMO_COUNTS,
     ArmDimensions,
     DemoDataError,
     DemoManifest,
@@ -39,16 +38,16 @@ from ertchd.demo import (
 from ertchd.demo._demonstrator import Person, person_for_seed
 from ertchd.demo._stage import TRUTH_RATE_HZ, _demo_seeds
 from ertchd.demo._tasks import (
-    DEMO_DURATIONS,
     MIN_PASSAGE_SCATTER,
     PASSAGE_SCATTER,
     PASSAGE_SCATTER_RATIO,
     ROUTE_FRACTION,
     held_object_path_clearance,
 )
-from ertchd.experience._task_frames import task_frame
 from ertchd.feature import average_feature, hand_pose_from_elbow_wrist
-from ertchd.world import TASK_NAMES, SceneSpecError, build_scene, get_task, held_object_clearance
+from ertchd.tasks import TASK_NAMES, build_scene, get_task
+from ertchd.tasks._frame import task_frame
+from ertchd.world import SceneSpecError, held_object_clearance
 
 SAMPLES = Path(__file__).resolve().parents[1] / "datasets" / "samples"
 SHORT = (1.0, 1.2)  # s: short RGB demos for the tests (the motion's shape is unchanged)
@@ -63,10 +62,10 @@ def _clearance_of_truth(task: str, target: int, truth: pl.DataFrame) -> np.ndarr
 
 # ----------------------------------------------------------------------------- outlines
 def test_counts_are_the_papers():
-    totals = {t: c.total for t, c in DEMO_COUNTS.items()}
+    totals = {t: get_task(t).n_targets * get_task(t).demo_trials for t in TASK_NAMES}
     assert totals == {"shelf_pick": 60, "box_place": 80, "hook_hang": 70}
-    for task, c in DEMO_COUNTS.items():
-        assert c.targets == get_task(task).n_targets and c.trials_per_target == 10
+    assert {t: get_task(t).demo_durations for t in TASK_NAMES} == {
+        "shelf_pick": (3.0, 5.0), "box_place": (2.5, 4.0), "hook_hang": (3.0, 5.0)}
 
 
 @pytest.mark.parametrize("task", TASK_NAMES)
@@ -175,7 +174,7 @@ def test_ground_truth_demos_collision_free_in_the_nominal_scene(task, tmp_path):
         np.testing.assert_allclose(np.diff(np.unique(truth["t"].to_numpy())), 0.01, atol=1e-9)  # 100 Hz
         # the demo's trial again, from the stage's own seeding: the person's grasp is known
         tr = simulate_trials(task_outline(task, e.target), 1, _demo_seeds(0, task, e.target, e.trial)[0],
-                             TRUTH_RATE_HZ, duration_range=DEMO_DURATIONS[task])[0]
+                             TRUTH_RATE_HZ, duration_range=get_task(task).demo_durations)[0]
         np.testing.assert_allclose(split_demos(truth)[e.demo_id].wrist, tr.wrist, atol=1e-12)
         assert tr.person == person_for_seed(0)
         c = held_object_path_clearance(task, e.target, tr)

@@ -35,9 +35,9 @@ from ertchd.demo._demonstrator import (
     person_for_seed,
 )
 from ertchd.demo._tasks import ROUTE_FRACTION, held_object_path_clearance, outline_gap
-from ertchd.experience._task_frames import GRASP_FROM_WRIST
 from ertchd.feature import average_feature
-from ertchd.world import TASK_NAMES
+from ertchd.tasks import TASK_NAMES
+from ertchd.tasks._frame import GRASP_FROM_WRIST
 
 TIGHT = 1e-12
 # Largest TCP-position gap the fixed mapping can make at a passage via (m): the grasp offsets

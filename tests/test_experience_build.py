@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 
 from ertchd._seeds import stream_seed, stream_sequence
-from ertchd.experience import build_human_database, build_rrtc_database, task_frame
+from ertchd.experience import build_human_database, build_rrtc_database
 from ertchd.robot import ik_family
-from ertchd.world import (
+from ertchd.tasks import (
     BENCHMARK_STREAM,
     PROBLEM_FAMILY,
     RRTC_TRAINING_STREAM,
     get_task,
     problem_set,
+    task_frame,
 )
 
 

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from ertchd.robot import JOINT_LIMITS
-from ertchd.world import TASK_NAMES, ConfigurationError, PathAuditor, World, _fast, problem_set, scripted_path
+from ertchd.tasks import TASK_NAMES, problem_set, scripted_path
+from ertchd.world import ConfigurationError, PathAuditor, World, _fast
 
 LO, HI = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
 

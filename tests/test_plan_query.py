@@ -13,17 +13,18 @@ from typer.testing import CliRunner
 
 from ertchd.bench import EXIT_CODES, PlanQueryError, plan_query
 from ertchd.cli import app
-from ertchd.experience import build_human_database, resample_path, task_frame
+from ertchd.experience import build_human_database, resample_path
 from ertchd.robot import fk, pose_from_position_pitch_yaw
-from ertchd.world import (
+from ertchd.tasks import (
     PROBLEM_FAMILY,
     UserTarget,
-    World,
     build_scene,
     get_task,
     make_problem,
     scene_with_targets,
+    task_frame,
 )
+from ertchd.world import World
 
 runner = CliRunner()
 TARGET = 3

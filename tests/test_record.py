@@ -13,7 +13,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ertchd import record as R
-from ertchd.world import HOME, build_scene
+from ertchd.tasks import HOME, build_scene
 
 JOINTS4 = ["shoulder", "elbow", "wrist", "hand"]
 Z_UP = rr.components.ViewCoordinates.RIGHT_HAND_Z_UP.as_arrow_array().to_pylist()  # [[x, y, z directions]]

@@ -170,7 +170,7 @@ def test_flow_on_own_scene_and_demos(prefect_home, tmp_path):
            for r in (own, builtin)]
     assert len(dbs[0].paths) == len(dbs[1].paths) == SMOKE["experiences"]
     assert "user_scene" in dbs[0].metadata and "user_scene" not in dbs[1].metadata
-    from ertchd.world import load_scene_file, scene_digest
+    from ertchd.tasks import load_scene_file, scene_digest
 
     assert dbs[0].metadata["user_scene_sha256"] == scene_digest(load_scene_file(SCENE).scene)
 

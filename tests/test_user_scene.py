@@ -11,19 +11,14 @@ import numpy as np
 import pytest
 
 from ertchd._seeds import stream_generator
-from ertchd.world import (
+from ertchd.tasks import (
     BENCHMARK_STREAM,
     PROBLEM_FAMILY,
     TASK_NAMES,
-    PathAuditor,
     SceneCheckError,
-    SceneSpec,
-    SceneSpecError,
     TaskDef,
     UserTarget,
     Via,
-    World,
-    box,
     build_scene,
     get_task,
     load_scene_file,
@@ -33,7 +28,8 @@ from ertchd.world import (
     task_from_scene,
     tcp_pose,
 )
-from ertchd.world._problems import OFFSET_RANGE
+from ertchd.tasks._problems import OFFSET_RANGE
+from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World, box
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "datasets" / "scenes" / "shelf_wide.json"
 
@@ -174,7 +170,8 @@ def test_scene_without_targets_uses_the_tasks_vias():
 
 
 def test_task_frame_and_human_database_follow_the_users_targets():
-    from ertchd.experience import build_human_database, task_frame
+    from ertchd.experience import build_human_database
+    from ertchd.tasks import task_frame
 
     base = get_task("box_place")
     shift = np.array([0.0, 0.04, 0.0])

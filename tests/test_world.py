@@ -6,21 +6,9 @@ import numpy as np
 import pytest
 
 from ertchd.robot import ik, pose_from_position_pitch_yaw
-from ertchd.world import (
-    TASK_NAMES,
-    ConfigurationError,
-    PathAuditor,
-    SceneSpec,
-    SceneSpecError,
-    World,
-    box,
-    build_scene,
-    get_task,
-    problem_set,
-    scripted_path,
-    tcp_pose,
-)
-from ertchd.world._tasks import LIFT_CLEARANCE
+from ertchd.tasks import TASK_NAMES, build_scene, get_task, problem_set, scripted_path, tcp_pose
+from ertchd.tasks.shelf_pick import LIFT_CLEARANCE
+from ertchd.world import ConfigurationError, PathAuditor, SceneSpec, SceneSpecError, World, box
 
 
 @pytest.fixture(scope="module")

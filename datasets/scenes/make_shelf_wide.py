@@ -1,6 +1,6 @@
 """Write ``shelf_wide.json``: the shelf task's scene with a shelf 20 cm wider.
 
-The built-in shelf builder (:func:`ertchd.world._tasks.shelf_scene`) with the inner width
+The built-in shelf builder (:func:`ertchd.tasks.shelf_pick.shelf_scene`) with the inner width
 0.80 → 1.00 m; the six front objects keep their size and are spread over the wider board
 (their pitch scaled by the same 1.25, so the gaps between them grow from 3.5 to 5.6 cm), the
 back row shifts with them by half a pitch.  Target ``t`` holds object ``t``: it is ``absent``
@@ -12,7 +12,7 @@ Run from the repository root::
 
     python datasets/scenes/make_shelf_wide.py          # writes datasets/scenes/shelf_wide.json
 
-It then loads the file back with :func:`ertchd.world.load_scene_file`, which checks every
+It then loads the file back with :func:`ertchd.tasks.load_scene_file`, which checks every
 target in PyBullet (reachable, collision-free, furniture clear of the robot's base).
 """
 
@@ -22,8 +22,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ertchd.world import UserTarget, load_scene_file, scene_with_targets
-from ertchd.world._tasks import OBJ_GAP, OBJ_WIDTH, SHELF_HALF_WIDTH, shelf_outline, shelf_scene
+from ertchd.tasks import UserTarget, load_scene_file, scene_with_targets
+from ertchd.tasks.shelf_pick import OBJ_GAP, OBJ_WIDTH, SHELF_HALF_WIDTH, shelf_outline, shelf_scene
 
 WIDER = 0.20
 """Extra inner width of the shelf (m)."""

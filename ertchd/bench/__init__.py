@@ -3,7 +3,6 @@
 Modules, in the order a benchmark runs:
 
 - `_profiles`: benchmark profiles (tasks, conditions, planners, problems, repeats, time limits).
-- `_setup`: `planner_problem`, a world and a task problem as the planners' `Problem`.
 - `_specs`: `TrialSpec` and `trial_specs`, each trial's seed from one root seed, `chunks`.
 - `_execute`: `TrialExecutor`, one trial: a planner on a problem, the path re-checked densely.
 - `_metrics`: path length and smoothness, a ``PlanResult`` as the executor's row fields.
@@ -36,11 +35,9 @@ from ertchd.bench._metrics import measures_from_result, path_length, path_smooth
 from ertchd.bench._paper import MIN_RUNS, PAPER_RESULTS
 from ertchd.bench._plan import EXIT_CODES, PlanQueryError, PlanQueryResult, plan_query
 from ertchd.bench._profiles import (
-    CONDITIONS,
     PAPER_PLANNERS,
     PAPER_TIME_LIMITS,
     PROFILES,
-    TASKS,
     Profile,
     get_profile,
     load_profile,
@@ -49,18 +46,15 @@ from ertchd.bench._profiles import (
 from ertchd.bench._report import write_report
 from ertchd.bench._runner import ChunkJob, make_row, run_trials
 from ertchd.bench._schema import ROW_SCHEMA, STATUSES, RowSchemaError, rows_frame, validate_row
-from ertchd.bench._setup import planner_problem
 from ertchd.bench._specs import TrialSpec, chunks, trial_seed, trial_specs
 from ertchd.bench._stats import bootstrap_ci, significance, summary, time_reduction
 from ertchd.bench._store import ResultStore
 
 __all__ = [
     # profiles
-    "CONDITIONS",
     "PAPER_PLANNERS",
     "PAPER_TIME_LIMITS",
     "PROFILES",
-    "TASKS",
     "Profile",
     "get_profile",
     "load_profile",
@@ -81,7 +75,6 @@ __all__ = [
     "measures_from_result",
     "path_length",
     "path_smoothness",
-    "planner_problem",
     "problem_ids",
     "rows_frame",
     "run_trials",

@@ -36,8 +36,9 @@ from typing import Any
 import polars as pl
 
 from ertchd._io import atomic_path, atomic_write_text
+from ertchd.tasks import CONDITIONS, TASK_NAMES
 
-from ._profiles import CONDITIONS, PAPER_PLANNERS, TASKS
+from ._profiles import PAPER_PLANNERS
 from ._stats import _rank
 
 __all__ = [
@@ -124,7 +125,7 @@ def _version() -> str:
 
 def _cells(table: pl.DataFrame) -> list[tuple[str, str]]:
     cells = table.select("task", "condition").unique().rows()
-    rt = _rank([c[0] for c in cells], TASKS)
+    rt = _rank([c[0] for c in cells], TASK_NAMES)
     rc = _rank([c[1] for c in cells], CONDITIONS)
     return sorted(cells, key=lambda c: (rt[c[0]], rc[c[1]]))
 

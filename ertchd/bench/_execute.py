@@ -15,12 +15,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ertchd.bench._metrics import measures_from_result
-from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS
-from ertchd.bench._setup import planner_problem
+from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS, PLANNERS
 from ertchd.bench._specs import TrialSpec
+from ertchd.experience import ExperienceDatabase, fit_gmr, load_gmr
+from ertchd.planners import ERTC, GMRRRT, OMPLPlanner, RRTConnect
+from ertchd.tasks import get_task, problem_set, task_from_scene
+from ertchd.world import PathAuditor, SceneSpec, World, planner_problem
 
-PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect", "OMPL-BKPIECE1")
-"""Planner names the executor knows."""
 CHANNEL_OF_CONDITION = {"condition1": "rgb", "condition2": "mocap"}
 """Which demonstration channel each condition learns from."""
 
@@ -69,10 +70,8 @@ class TrialContext:
     scenes: dict[str, str] = field(default_factory=dict)
 
     def task_def(self, task: str) -> Any:
-        """The :class:`~ertchd.world.TaskDef` of ``task``: the user's scene when
+        """The :class:`~ertchd.tasks.TaskDef` of ``task``: the user's scene when
         :attr:`scenes` has one, else the built-in task."""
-        from ertchd.world import SceneSpec, get_task, task_from_scene
-
         text = self.scenes.get(task)
         if text is None:
             return get_task(task)
@@ -93,7 +92,7 @@ def user_scenes(tasks: Iterable[Any]) -> dict[str, str]:
     Parameters
     ----------
     tasks : iterable of TaskDef
-        From :func:`ertchd.world.load_scene_file` / ``TaskDef.from_scene`` (checked there);
+        From :func:`ertchd.tasks.load_scene_file` / ``TaskDef.from_scene`` (checked there);
         at most one per task.
     """
     out: dict[str, str] = {}
@@ -110,8 +109,6 @@ def problem_ids(profile: Any, problem_seed: int = 0,
                 scenes: Mapping[str, str] | None = None) -> dict[tuple[str, str], list[str]]:
     """The ids of the problems ``profile`` covers, per (task, condition); ``scenes`` as
     :attr:`TrialContext.scenes` (a user's scene may have another number of targets)."""
-    from ertchd.world import problem_set
-
     ctx = TrialContext(scenes=dict(scenes or {}))
     out = {}
     for task in profile.tasks:
@@ -144,8 +141,6 @@ class TrialExecutor:
         return self._cache[key]
 
     def problem(self, task: str, condition: str, index: int) -> Any:
-        from ertchd.world import problem_set
-
         def make() -> Any:
             # Condition 1's draws are sequential: the first k of any set are the same problems.
             n = max(index + 1, 100) if condition == "condition1" else None
@@ -158,8 +153,6 @@ class TrialExecutor:
         return problems[index]
 
     def _database(self, path: str) -> Any:
-        from ertchd.experience import ExperienceDatabase
-
         return self._memo(("db", path), lambda: ExperienceDatabase.load(path))
 
     def _human(self, task: str, condition: str) -> Any:
@@ -172,8 +165,6 @@ class TrialExecutor:
 
     def planner(self, name: str, task: str, condition: str) -> Any:
         """The planner object called ``name`` for a task and condition."""
-        from ertchd.planners import ERTC, GMRRRT, OMPLPlanner, RRTConnect
-
         if name == "ERTC-HD":
             return ERTC(self._human(task, condition), name=name, **self.context.ertc_settings())
         if name == "ERTC-RRTC":
@@ -183,8 +174,6 @@ class TrialExecutor:
                 raise KeyError(f"no RRT-Connect experience database for {task}") from None
             return ERTC(self._database(path), name=name, **self.context.ertc_settings())
         if name == "GMR-RRT":
-            from ertchd.experience import fit_gmr, load_gmr
-
             key = f"{task}/{CHANNEL_OF_CONDITION[condition]}"
             path = self.context.gmr_models.get(key)
             gmr = self._memo(("gmr", key), lambda: load_gmr(path) if path else fit_gmr(
@@ -197,8 +186,6 @@ class TrialExecutor:
         raise ValueError(f"unknown planner {name!r}; known: {', '.join(PLANNERS)}")
 
     def __call__(self, spec: TrialSpec) -> dict[str, Any]:
-        from ertchd.world import PathAuditor, World
-
         problem = self.problem(spec.task, spec.condition, spec.problem_index)
         if problem.id != spec.problem_id:
             raise ValueError(f"trial {spec.key}: problem #{spec.problem_index} is {problem.id}, "

@@ -10,9 +10,9 @@ from typing import Any
 import polars as pl
 
 from ertchd._io import atomic_path
+from ertchd.tasks import TASK_NAMES
 
 from ._format import lookup, num, planner_order, task_label, task_order
-from ._profiles import TASKS
 
 __all__ = ["fig8"]
 
@@ -38,7 +38,7 @@ def fig8(
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    tasks = task_order(summary_df) or list(TASKS)
+    tasks = task_order(summary_df) or list(TASK_NAMES)
     names = list(planners) if planners is not None else planner_order(summary_df)
     fig = Figure(figsize=figsize, dpi=dpi)
     FigureCanvasAgg(fig)

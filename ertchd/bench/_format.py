@@ -7,7 +7,9 @@ from typing import Any
 
 import polars as pl
 
-from ._profiles import PAPER_PLANNERS, TASKS
+from ertchd.tasks import TASK_NAMES
+
+from ._profiles import PAPER_PLANNERS
 
 __all__ = [
     "COND_LABEL",
@@ -88,4 +90,4 @@ def planner_order(summary_df: pl.DataFrame) -> list[str]:
 def task_order(summary_df: pl.DataFrame) -> list[str]:
     """Tasks of ``summary_df``: the paper's in its order, then the others sorted."""
     names = summary_df["task"].unique().to_list() if summary_df.height else []
-    return [t for t in TASKS if t in names] + sorted(n for n in names if n not in TASKS)
+    return [t for t in TASK_NAMES if t in names] + sorted(n for n in names if n not in TASK_NAMES)

@@ -38,6 +38,31 @@ from typing import Any
 import numpy as np
 
 from ertchd._io import file_digest, replace_folder
+from ertchd.bench._execute import TrialContext
+from ertchd.bench._profiles import PLANNERS
+from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError, load_gmr
+from ertchd.planners import (
+    ERTC,
+    GMRRRT,
+    JointSpace,
+    OMPLPlanner,
+    PlanStatus,
+    Problem,
+    RRTConnect,
+    check_time_limit,
+)
+from ertchd.record import to_jsonable, write_plan_recording
+from ertchd.robot import JOINT_LIMITS, branch_labels, ik_batch, pose_from_position_pitch_yaw
+from ertchd.tasks import (
+    PROBLEM_FAMILY,
+    TASK_NAMES,
+    TaskDef,
+    get_task,
+    load_scene_file,
+    scene_digest,
+    task_from_scene,
+)
+from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
 
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
@@ -118,22 +143,12 @@ def _is_float(word: str) -> bool:
 
 
 def resolve_scene(scene: Any) -> Any:
-    """The :class:`~ertchd.world.TaskDef` of a query's scene.
+    """The :class:`~ertchd.tasks.TaskDef` of a query's scene.
 
     ``scene`` is a TaskDef, a :class:`~ertchd.world.SceneSpec` (a user's scene, checked), a
     built-in task name (its nominal scenes) or the path of a scene file
-    (:func:`~ertchd.world.load_scene_file`, checked).
+    (:func:`~ertchd.tasks.load_scene_file`, checked).
     """
-    from ertchd.world import (
-        TASK_NAMES,
-        SceneSpec,
-        SceneSpecError,
-        TaskDef,
-        get_task,
-        load_scene_file,
-        task_from_scene,
-    )
-
     try:
         if isinstance(scene, TaskDef):
             return scene
@@ -151,8 +166,6 @@ def resolve_scene(scene: Any) -> Any:
 
 
 def _check_joints(q: np.ndarray, what: str) -> None:
-    from ertchd.robot import JOINT_LIMITS
-
     for j, (x, (lo, hi)) in enumerate(zip(q, JOINT_LIMITS, strict=True)):
         if not lo <= x <= hi:
             raise PlanQueryError(f"{what}: joint {j + 1} = {x:g} rad is outside its limits "
@@ -173,9 +186,6 @@ def _goal_from_pose(world: Any, pose5: np.ndarray, start: np.ndarray,
                     notes: list[str]) -> tuple[np.ndarray, int]:
     """The goal configuration of a TCP pose: the collision-free IK solution nearest to the
     start, preferring the problems' IK family (the experiences' family)."""
-    from ertchd.robot import branch_labels, ik_batch, pose_from_position_pitch_yaw
-    from ertchd.world import PROBLEM_FAMILY
-
     pose = pose_from_position_pitch_yaw(pose5[:3], np.asarray(pose5[3]), np.asarray(pose5[4]))
     q, ok = ik_batch(pose[None])
     sols = [q[0, b] for b in range(8) if ok[0, b]]
@@ -211,8 +221,6 @@ def _prepare_out(out: Path, force: bool) -> None:
 
 
 def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, Any]]:
-    from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError
-
     if path is None:
         kind = {"ERTC-HD": "ERTC-HD's human-derived experience database (database.parquet "
                            "from `ertchd experiences` or a run's experiences stage)",
@@ -244,13 +252,9 @@ def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, A
 
 def _make_planner(name: str, database: Any, gmr: Any, task: str,
                   notes: list[str]) -> tuple[Any, dict[str, Any] | None]:
-    from ertchd.bench._execute import PLANNERS, TrialContext
-
     if name not in PLANNERS:
         raise PlanQueryError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
     if name in DATABASE_SOURCE:
-        from ertchd.planners import ERTC
-
         if gmr is not None:
             notes.append(f"{name} does not use a GMR model; --gmr ignored")
         db, info = _load_database(database, name, task)
@@ -259,9 +263,6 @@ def _make_planner(name: str, database: Any, gmr: Any, task: str,
         if given is not None:
             notes.append(f"{name} does not use a {what}; ignored")
     if name == "GMR-RRT":
-        from ertchd.experience import load_gmr
-        from ertchd.planners import GMRRRT
-
         if gmr is None:
             raise PlanQueryError("GMR-RRT needs its mixture model: give --gmr gmr.npz (written by "
                                  "`ertchd experiences` beside database.parquet)")
@@ -274,10 +275,7 @@ def _make_planner(name: str, database: Any, gmr: Any, task: str,
             raise PlanQueryError(f"GMR model unreadable: {exc}") from None
         return GMRRRT(model, name=name), {"path": str(p), "sha256": file_digest(p), "kind": "gmr"}
     if name == "RRT-Connect":
-        from ertchd.planners import RRTConnect
-
         return RRTConnect(name=name), None
-    from ertchd.planners import OMPLPlanner
 
     try:
         return OMPLPlanner(name[5:], name=name), None
@@ -343,14 +341,9 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         Bad input, nothing written: unknown planner, a missing/unreadable database or one of
         another task or source, a missing GMR model, malformed start/goal (count, NaN,
         outside the joint limits), start/goal in collision, an unreachable goal pose, a bad
-        scene (see :func:`~ertchd.world.load_scene_file`), target or time limit, an unusable
+        scene (see :func:`~ertchd.tasks.load_scene_file`), target or time limit, an unusable
         output folder.
     """
-    from ertchd.planners import JointSpace, PlanStatus, Problem, check_time_limit
-    from ertchd.record import to_jsonable, write_plan_recording
-    from ertchd.robot import JOINT_LIMITS
-    from ertchd.world import PathAuditor, World, scene_digest
-
     notes: list[str] = []
     out = Path(out)
     tdef = resolve_scene(scene)

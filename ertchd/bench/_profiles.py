@@ -61,13 +61,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ertchd.tasks import CONDITIONS, TASK_NAMES, TASKS
+
 __all__ = [
-    "CONDITIONS",
     "CONDITION2_PROBLEMS",
     "PAPER_PLANNERS",
     "PAPER_TIME_LIMITS",
     "PROFILES",
-    "TASKS",
     "Profile",
     "check_profile_names",
     "get_profile",
@@ -75,16 +75,16 @@ __all__ = [
     "worst_case_seconds",
 ]
 
-#: Task names in the paper's order (task 1, 2, 3); the same strings as ``ertchd.world.TASK_NAMES``.
-TASKS: tuple[str, ...] = ("shelf_pick", "box_place", "hook_hang")
-#: Condition names: 1 = RGB skeleton data + randomised scene, 2 = motion capture + nominal scene.
-CONDITIONS: tuple[str, ...] = ("condition1", "condition2")
+# Task names in the paper's order and the conditions (1 = RGB skeleton data + randomised scene,
+# 2 = motion capture + nominal scene) are the tasks': ``ertchd.tasks.TASK_NAMES``, ``CONDITIONS``.
 #: Planners of the paper plus OMPL's RRT-Connect (peer check of our RRT-Connect).
 PAPER_PLANNERS: tuple[str, ...] = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect")
-#: Time limit per task in seconds (paper §IV-B).
-PAPER_TIME_LIMITS: dict[str, float] = {"shelf_pick": 60.0, "box_place": 20.0, "hook_hang": 60.0}
-#: Number of condition-2 problems per task (one per object / slot / hook).
-CONDITION2_PROBLEMS: dict[str, int] = {"shelf_pick": 6, "box_place": 8, "hook_hang": 7}
+#: Planner names the trial executor (``_execute.TrialExecutor``) knows.
+PLANNERS: tuple[str, ...] = (*PAPER_PLANNERS, "OMPL-BKPIECE1")
+#: Time limit per task in seconds (paper §IV-B): each task's ``TaskDef.time_limit``.
+PAPER_TIME_LIMITS: dict[str, float] = {t: d.time_limit for t, d in TASKS.items()}
+#: Number of condition-2 problems per task (one per object / slot / hook): ``TaskDef.n_targets``.
+CONDITION2_PROBLEMS: dict[str, int] = {t: d.n_targets for t, d in TASKS.items()}
 #: ERTC's tubular radius used by the authors (methods.md §5; OMPL's ``ERTConnect`` default is 5).
 ERTC_RADIUS = 10.0
 #: ERTC's micro-experience length bounds as fractions of the experience (paper §III-E: 5 %–10 %).
@@ -362,17 +362,17 @@ def worst_case_seconds(
 PROFILES: dict[str, Profile] = {
     "paper": Profile(
         name="paper",
-        tasks=TASKS,
+        tasks=TASK_NAMES,
         conditions=CONDITIONS,
         planners=PAPER_PLANNERS,
-        problems={t: {"condition1": 100, "condition2": None} for t in TASKS},
+        problems={t: {"condition1": 100, "condition2": None} for t in TASK_NAMES},
         repeats=20,
         time_limits=PAPER_TIME_LIMITS,
         chunk_size=20,
     ),
     "standard": Profile(
         name="standard",
-        tasks=TASKS,
+        tasks=TASK_NAMES,
         conditions=CONDITIONS,
         planners=PAPER_PLANNERS,
         problems={
@@ -391,7 +391,7 @@ PROFILES: dict[str, Profile] = {
     ),
     "quick": Profile(
         name="quick",
-        tasks=TASKS,
+        tasks=TASK_NAMES,
         conditions=CONDITIONS,
         planners=PAPER_PLANNERS,
         problems=2,
@@ -406,12 +406,12 @@ PROFILES: dict[str, Profile] = {
     ),
     "tiny": Profile(
         name="tiny",
-        tasks=TASKS,
+        tasks=TASK_NAMES,
         conditions=CONDITIONS,
         planners=PAPER_PLANNERS,
         problems=1,
         repeats=1,
-        time_limits={t: 2.0 for t in TASKS},
+        time_limits={t: 2.0 for t in TASK_NAMES},
         chunk_size=5,
         trials_per_target=1,
         experiences=20,
@@ -471,10 +471,8 @@ def _names(value: Any) -> tuple[str, ...]:
 
 
 def _check_names(where: str, tasks: Any, conditions: Any, planners: Any, time_limits: Any) -> None:
-    from ertchd.bench._execute import PLANNERS
-
-    for what, names, known in (("task", tasks, TASKS), ("condition", conditions, CONDITIONS),
-                               ("task in time_limits", time_limits, TASKS)):
+    for what, names, known in (("task", tasks, TASK_NAMES), ("condition", conditions, CONDITIONS),
+                               ("task in time_limits", time_limits, TASK_NAMES)):
         for n in _names(names):
             if n not in known:
                 raise ValueError(f"{where}: unknown {what} {n!r}; known: {', '.join(known)}")

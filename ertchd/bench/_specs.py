@@ -15,7 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from ._profiles import CONDITIONS, TASKS, Profile
+from ertchd.tasks import CONDITIONS, TASK_NAMES
+
+from ._profiles import Profile
 
 __all__ = ["TrialSpec", "chunks", "trial_seed", "trial_specs"]
 
@@ -76,7 +78,7 @@ def _stable_index(name: str, canonical: Sequence[str]) -> int:
 def trial_seed(root: int, task: str, condition: str, problem_index: int, repeat: int) -> int:
     """Seed of ``(task, condition, problem, repeat)``: ``SeedSequence(root, spawn_key=...)``.
 
-    Task and condition enter by their position in `TASKS` / `CONDITIONS` (a CRC-32 for other
+    Task and condition enter by their position in `TASK_NAMES` / `CONDITIONS` (a CRC-32 for other
     names), so seeds do not depend on the profile's ordering or on the planner.
     """
     if isinstance(root, bool) or not isinstance(root, int | np.integer) or root < 0:
@@ -84,7 +86,7 @@ def trial_seed(root: int, task: str, condition: str, problem_index: int, repeat:
     ss = np.random.SeedSequence(
         int(root),
         spawn_key=(
-            _stable_index(task, TASKS),
+            _stable_index(task, TASK_NAMES),
             _stable_index(condition, CONDITIONS),
             int(problem_index),
             int(repeat),

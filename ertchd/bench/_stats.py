@@ -27,7 +27,9 @@ import numpy as np
 import polars as pl
 from scipy import stats as _st
 
-from ._profiles import CONDITIONS, PAPER_PLANNERS, TASKS
+from ertchd.tasks import CONDITIONS, TASK_NAMES
+
+from ._profiles import PAPER_PLANNERS
 
 __all__ = [
     "GROUP",
@@ -69,7 +71,8 @@ def order_frame(df: pl.DataFrame, planners: Sequence[str] | None = None) -> pl.D
     if df.height == 0:
         return df
     by = []
-    for col, canon in (("task", TASKS), ("condition", CONDITIONS), ("planner", planners or PAPER_PLANNERS)):
+    for col, canon in (("task", TASK_NAMES), ("condition", CONDITIONS),
+                       ("planner", planners or PAPER_PLANNERS)):
         if col in df.columns:
             r = _rank(df[col].unique().to_list(), canon)
             by.append(pl.col(col).replace_strict(r, return_dtype=pl.Int64))

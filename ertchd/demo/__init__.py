@@ -62,10 +62,7 @@ from ._stage import (
     tracking_error_table,
 )
 from ._tasks import (
-    DEMO_COUNTS,
-    DEMO_DURATIONS,
     PASSAGE_CLEARANCE,
-    DemoCount,
     passage_clearances,
     task_camera,
     task_outline,
@@ -119,8 +116,6 @@ __all__ = [
     "scan_user_demonstrations",
     "CHANNELS",
     "DEFAULT_MARKER_RADIUS",
-    "DEMO_COUNTS",
-    "DEMO_DURATIONS",
     "JOINTS",
     "MARKERS",
     "MEDIAPIPE_LANDMARKS",
@@ -135,7 +130,6 @@ __all__ = [
     "ArmMotion",
     "Camera",
     "DemoArrays",
-    "DemoCount",
     "DemoDataError",
     "DemoEntry",
     "DemoManifest",

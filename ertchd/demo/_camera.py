@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._tracks import check_frame_rate
+
 __all__ = ["Camera", "intrinsics", "look_at", "side_camera"]
 
 
@@ -87,7 +89,6 @@ class Camera:
             raise ValueError("camera_from_task rotation is not orthonormal with det +1")
         if not np.allclose(m[3], (0, 0, 0, 1)):
             raise ValueError(f"camera_from_task last row must be (0, 0, 0, 1), got {m[3].tolist()}")
-        from ._tracks import check_frame_rate
 
         check_frame_rate(self.fps, "camera", "fps")
         object.__setattr__(self, "K", k)

@@ -32,7 +32,7 @@ The person (:class:`Person`)
 A real demonstrator is not the robot's solution in disguise. An outline with
 ``Outline.held_object`` (the task outlines of :func:`ertchd.demo.task_outline`) gives the poses
 of the *held object*, written as the features that the task's fixed feature → TCP mapping
-(:mod:`ertchd.experience._task_frames`: grasp point ``GRASP_FROM_WRIST`` along the forearm,
+(:mod:`ertchd.tasks._frame`: grasp point ``GRASP_FROM_WRIST`` along the forearm,
 tool pitch = forearm pitch + a task offset) turns into them. The person carries the object
 through those poses with their own hand, which the mapping does not know:
 

@@ -55,6 +55,10 @@ import numpy as np
 import polars as pl
 
 from ertchd._io import atomic_write_json, file_digest, replace_folder
+from ertchd.feature import hand_pose_from_elbow_wrist
+from ertchd.tasks import TASK_NAMES, build_scene, get_task
+from ertchd.tasks._frame import task_frame
+from ertchd.world import held_object_clearance
 
 from ._camera import Camera
 from ._demonstrator import ArmMotion, Trial, simulate_trials
@@ -69,7 +73,7 @@ from ._render import (
     make_background,
     render_frames,
 )
-from ._tasks import DEMO_DURATIONS, held_object_path_clearance, task_camera, task_outline
+from ._tasks import held_object_path_clearance, task_camera, task_outline
 from ._tracker import track_video, tracking_error
 from ._tracks import (
     DemoArrays,
@@ -380,18 +384,12 @@ def ground_truth_clearance(task: str, target: int, trial: Trial) -> np.ndarray:
     numpy.ndarray, shape (T,)
         Signed clearance at each of the trial's samples (negative: penetration; capped at 0.1).
     """
-    from ertchd.experience._task_frames import task_frame
-    from ertchd.feature import hand_pose_from_elbow_wrist
-    from ertchd.world import build_scene, held_object_clearance
-
     poses = task_frame(task).tcp_poses(hand_pose_from_elbow_wrist(trial.elbow, trial.wrist))
     return held_object_clearance(build_scene(task, target), poses)
 
 
 def _check_args(task: str, channel: str, trials_per_target: int, seed: int,
                 targets: Sequence[int] | None) -> tuple[int, ...]:
-    from ertchd.world import get_task
-
     n = get_task(task).n_targets  # SceneSpecError (a ValueError) for an unknown task
     if channel not in STAGE_CHANNELS:
         raise ValueError(f"unknown channel {channel!r}; choose one of {', '.join(STAGE_CHANNELS)}")
@@ -431,8 +429,6 @@ def _settings(task: str, channel: str, seed: int, duration_range: tuple[float, f
 
 
 def _demo_seeds(seed: int, task: str, target: int, trial: int) -> list[np.random.SeedSequence]:
-    from ertchd.world import TASK_NAMES
-
     ss = np.random.SeedSequence(int(seed), spawn_key=(TASK_NAMES.index(task), int(target), int(trial)))
     return ss.spawn(3)  # motion, mocap noise, image noise
 
@@ -471,7 +467,7 @@ def record_demonstrations(
     channel: str,
     out_dir: str | os.PathLike,
     *,
-    trials_per_target: int = 10,
+    trials_per_target: int | None = None,
     seed: int = 0,
     targets: Sequence[int] | None = None,
     render_settings: RenderSettings | None = None,
@@ -484,13 +480,13 @@ def record_demonstrations(
     Parameters
     ----------
     task : str
-        One of :data:`ertchd.world.TASK_NAMES`.
+        One of :data:`ertchd.tasks.TASK_NAMES`.
     channel : str
         ``"mocap"`` or ``"rgb"``.
     out_dir : path-like
         Output folder (created); one folder per demo and ``manifest.json``.
     trials_per_target : int
-        Demos per target (the paper: 10, see :data:`ertchd.demo.DEMO_COUNTS`).
+        Demos per target; default the task's ``TaskDef.demo_trials`` (the paper's 10).
     seed : int
         The one seed of all randomness (motion, mocap noise, image noise).
     targets : Sequence[int], optional
@@ -504,7 +500,7 @@ def record_demonstrations(
         The RGB camera; default :func:`ertchd.demo.task_camera` (640×480, 60 fps). Mocap demos
         store its calibration too (the paper filmed and motion-captured at once).
     duration_range : tuple[float, float], optional
-        Demo durations (s); default :data:`ertchd.demo.DEMO_DURATIONS` of the task.
+        Demo durations (s); default the task's ``TaskDef.demo_durations``.
 
     Returns
     -------
@@ -517,9 +513,12 @@ def record_demonstrations(
         Unknown task (:class:`ertchd.world.SceneSpecError`), channel or target, bad counts,
         or ``out_dir`` already holding demonstrations of another task or channel.
     """
+    tdef = get_task(task)
+    if trials_per_target is None:
+        trials_per_target = tdef.demo_trials
     tg = _check_args(task, channel, trials_per_target, seed, targets)
     if duration_range is None:
-        duration_range = DEMO_DURATIONS[task]
+        duration_range = tdef.demo_durations
     camera = task_camera(task) if camera is None else camera
     if channel == "rgb":
         render_settings = RenderSettings() if render_settings is None else render_settings

@@ -1,9 +1,9 @@
 """Default demonstrations of the paper's three tasks: outlines, counts, camera (§IV-B.1).
 
 The demonstrated task of a target is the robot's obstacle-avoiding outline
-(:meth:`ertchd.world.TaskDef.outline`, TCP via poses in the nominal scene): the held object
+(:meth:`ertchd.tasks.TaskDef.outline`, TCP via poses in the nominal scene): the held object
 must pass through those poses. :func:`task_outline` writes them as the features that the
-task's fixed feature → TCP mapping (:func:`ertchd.experience.task_frame`) turns into them
+task's fixed feature → TCP mapping (:func:`ertchd.tasks.task_frame`) turns into them
 (``Outline.held_object``). The person who demonstrates (:class:`ertchd.demo._demonstrator.Person`,
 drawn from the seed) holds the object with their own grasp offset and wrist posture, which the
 mapping does not know, so their tracked arm mapped back is a few cm and degrees off the
@@ -44,19 +44,19 @@ fixed mapping, lies from the robot's outline.
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import NamedTuple
 
 import numpy as np
+
+from ertchd.tasks import build_scene, get_task, tcp_pose
+from ertchd.tasks._frame import task_frame
+from ertchd.world import held_object_clearance
 
 from ._camera import Camera, side_camera
 from ._demonstrator import ArmDimensions, Outline, Trial, natural_shoulders
 
 __all__ = [
-    "DEMO_COUNTS",
-    "DEMO_DURATIONS",
     "PASSAGE_CLEARANCE",
     "ROUTE_FRACTION",
-    "DemoCount",
     "held_object_path",
     "held_object_path_clearance",
     "outline_gap",
@@ -79,46 +79,13 @@ scatter fit the ``1 − ROUTE_FRACTION`` of the clearance the route choice leave
 _SEGMENT_STEP = 0.004  # m of wrist travel between clearance samples on a segment
 
 
-class DemoCount(NamedTuple):
-    """Number of default demonstrations of a task (the paper's §IV-B.1)."""
-
-    targets: int
-    trials_per_target: int
-
-    @property
-    def total(self) -> int:
-        """Demonstrations in all."""
-        return self.targets * self.trials_per_target
-
-
-DEMO_COUNTS: dict[str, DemoCount] = {
-    "shelf_pick": DemoCount(6, 10),
-    "box_place": DemoCount(8, 10),
-    "hook_hang": DemoCount(7, 10),
-}
-"""Targets × trials per target: 60 / 80 / 70 demonstrations, as in the paper."""
-
-DEMO_DURATIONS: dict[str, tuple[float, float]] = {
-    "shelf_pick": (3.0, 5.0),
-    "box_place": (2.5, 4.0),
-    "hook_hang": (3.0, 5.0),
-}
-"""Range (s) of the demonstration durations per task (uniform draw per trial)."""
-
-
 def _features(task: str, target: int) -> np.ndarray:
-    from ertchd.experience._task_frames import task_frame
-    from ertchd.world import get_task
-
     get_task(task).build(target)  # clear errors for unknown tasks / targets
     return task_frame(task).outline(target)
 
 
 @lru_cache(maxsize=64)
 def _clearances(task: str, target: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    from ertchd.experience._task_frames import task_frame
-    from ertchd.world import build_scene, held_object_clearance
-
     feat = _features(task, target)
     tf = task_frame(task)
     scene = build_scene(task, target)
@@ -190,7 +157,7 @@ def task_outline(task: str, target: int) -> Outline:
     Parameters
     ----------
     task : str
-        One of :data:`ertchd.world.TASK_NAMES`.
+        One of :data:`ertchd.tasks.TASK_NAMES`.
     target : int
         Object / slot / hook index.
 
@@ -206,8 +173,6 @@ def task_outline(task: str, target: int) -> Outline:
     ertchd.world.SceneSpecError
         Unknown task or target.
     """
-    from ertchd.world import get_task
-
     if isinstance(target, np.integer):
         target = int(target)
     get_task(task).build(target)
@@ -232,8 +197,6 @@ def held_object_path(task: str, trial: Trial) -> np.ndarray:
     -------
     numpy.ndarray, shape (T, 4, 4)
     """
-    from ertchd.experience._task_frames import task_frame
-
     return task_frame(task).tcp_poses(trial.object_feature)
 
 
@@ -251,8 +214,6 @@ def held_object_path_clearance(task: str, target: int, trial: Trial) -> np.ndarr
     numpy.ndarray, shape (T,)
         Signed clearance at each sample (negative: penetration; capped at 0.1).
     """
-    from ertchd.world import build_scene, held_object_clearance
-
     return held_object_clearance(build_scene(task, target), held_object_path(task, trial))
 
 
@@ -265,8 +226,8 @@ def _geodesic(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def outline_gap(task: str, target: int, feature: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """How far a feature path, read through the fixed task mapping, passes from the outline.
 
-    The feature rows become TCP poses (:meth:`ertchd.experience.TaskFrame.tcp_poses`); for
-    every via of the robot's outline (:meth:`ertchd.world.TaskDef.outline`) the closest point
+    The feature rows become TCP poses (:meth:`ertchd.tasks.TaskFrame.tcp_poses`); for
+    every via of the robot's outline (:meth:`ertchd.tasks.TaskDef.outline`) the closest point
     of the TCP polyline is found (feature interpolated linearly along the closest segment).
 
     Parameters
@@ -283,10 +244,6 @@ def outline_gap(task: str, target: int, feature: np.ndarray) -> tuple[np.ndarray
     angle : numpy.ndarray, shape (K,)
         Rotation angle (rad) between the via's tool orientation and the path's at that point.
     """
-    from ertchd.experience._task_frames import task_frame
-    from ertchd.world import get_task
-    from ertchd.world._problems import tcp_pose
-
     f = np.asarray(feature, dtype=float)
     if f.ndim != 2 or f.shape[1] != 5 or len(f) < 2 or not np.all(np.isfinite(f)):
         raise ValueError(f"feature must be a finite (N >= 2, 5) array, got shape {f.shape}")
@@ -309,8 +266,6 @@ def outline_gap(task: str, target: int, feature: np.ndarray) -> tuple[np.ndarray
 
 @lru_cache(maxsize=8)
 def _camera_target(task: str) -> tuple[float, ...]:
-    from ertchd.world import get_task
-
     pts = []
     for target in range(get_task(task).n_targets):
         pts.append(task_outline(task, target).positions)
@@ -334,8 +289,6 @@ def task_camera(task: str, **kwargs) -> Camera:
     -------
     Camera
     """
-    from ertchd.world import get_task
-
     get_task(task)  # a clear error for an unknown task
     kwargs.setdefault("target", np.array(_camera_target(task)))
     return side_camera(**kwargs)

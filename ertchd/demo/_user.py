@@ -46,7 +46,14 @@ import numpy as np
 import polars as pl
 
 from ertchd._io import atomic_write_json, file_digest
+from ertchd.feature import hand_pose_from_elbow_wrist
+from ertchd.tasks import TASK_NAMES, build_scene, get_task, task_frame
+from ertchd.world import held_object_clearance
 
+from . import _importers as imp
+from ._camera import Camera
+from ._markers import DEFAULT_MARKER_RADIUS
+from ._mediapipe import INSTALL_HINT, _pose_module, track_video_mediapipe
 from ._stage import (
     MANIFEST_NAME,
     DemoEntry,
@@ -55,6 +62,7 @@ from ._stage import (
     _folder_hashes,
     _write_demo_folder,
 )
+from ._tracker import track_video
 from ._tracks import DemoDataError, demo_arrays, read_tracks, write_tracks
 
 __all__ = [
@@ -238,8 +246,6 @@ def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
     UserDemoError
         Every problem found, one line each, with what to do about it.
     """
-    from ertchd.world import TASK_NAMES
-
     root = Path(root)
     if tracker not in TRACKERS:
         raise UserDemoError([f"unknown tracker {tracker!r}; choose one of {', '.join(TRACKERS)}"])
@@ -291,8 +297,6 @@ def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
             problems.append(f"{folder}: {len(demos)} demonstration(s); record at least {min_demos} "
                             "(the paper uses about 10)")
         if camera is not None and tracker == "marker":
-            from ._camera import Camera
-
             try:
                 Camera.load(camera)
             except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
@@ -302,8 +306,6 @@ def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
                                     tuple(map(tuple, np.asarray(tfs, float).tolist())) if tfs else None,
                                     camera)
     if tracker == "mediapipe" and any(d.kind in ("video", "png") for s in found.values() for d in s.demos):
-        from ._mediapipe import INSTALL_HINT, _pose_module
-
         try:
             _pose_module()
         except ImportError:
@@ -318,18 +320,11 @@ def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
 # --------------------------------------------------------------------------------------------
 def _tracks_of(spec: UserTaskDemos, demo: UserDemo) -> tuple[pl.DataFrame, Path | None]:
     """The demo's tracks table and the video it came from (None for imports)."""
-    from . import _importers as imp
-    from ._camera import Camera
-    from ._markers import DEFAULT_MARKER_RADIUS
-
     tfs = np.asarray(spec.task_from_source) if spec.task_from_source else None
     ident = {"demo_id": demo.demo_id, "task": spec.task, "target": demo.target}
     if demo.kind in ("video", "png"):
         if spec.tracker == "mediapipe":
-            from ._mediapipe import track_video_mediapipe
-
             return track_video_mediapipe(demo.path, fps=spec.fps, task_from_source=tfs, **ident), demo.path
-        from ._tracker import track_video
 
         radius = spec.marker_radius or float(json.loads(spec.camera.read_text()).get(
             "marker_radius", DEFAULT_MARKER_RADIUS))
@@ -354,10 +349,6 @@ def tracked_clearance(task: str, target: int, tracks: pl.DataFrame, demo_id: str
     The tracked elbow and wrist (gaps left out, at most ``max_samples`` evenly spaced
     samples) become hand features, then TCP poses by the task's feature → TCP mapping.
     """
-    from ertchd.experience import task_frame
-    from ertchd.feature import hand_pose_from_elbow_wrist
-    from ertchd.world import build_scene, get_task, held_object_clearance
-
     arr = demo_arrays(tracks, demo_id)
     ok = np.all(np.isfinite(arr.elbow), 1) & np.all(np.isfinite(arr.wrist), 1)
     idx = np.flatnonzero(ok)

@@ -9,6 +9,16 @@
 """
 
 from ertchd.experience._branch import BranchChoice, jerk, path_cost, select_branches
+from ertchd.experience._build import (
+    RRTCBuildReport,
+    build_human_database,
+    build_rrtc_database,
+    fit_feature_dmp,
+    fit_gmr,
+    load_gmr,
+    resample_path,
+    save_gmr,
+)
 from ertchd.experience._database import (
     FORMAT_VERSION,
     METADATA_KEY,
@@ -36,27 +46,17 @@ __all__ = [
     "ExperienceDatabaseError",
     "ExperienceGenerationError",
     "GenerationResult",
+    "RRTCBuildReport",
+    "build_human_database",
+    "build_rrtc_database",
+    "fit_feature_dmp",
+    "fit_gmr",
     "generate_experiences",
     "jerk",
+    "load_gmr",
     "path_cost",
     "pose_from_feature_in_frame",
+    "resample_path",
+    "save_gmr",
     "select_branches",
-]
-
-from ertchd.experience._build import (  # noqa: E402  (after the modules it builds on)
-    RRTCBuildReport,
-    build_human_database,
-    build_rrtc_database,
-    fit_feature_dmp,
-    fit_gmr,
-    load_gmr,
-    resample_path,
-    save_gmr,
-)
-from ertchd.experience._task_frames import GRASP_FROM_WRIST, TASK_FRAMES, TaskFrame, task_frame  # noqa: E402
-
-__all__ += [
-    "GRASP_FROM_WRIST", "RRTCBuildReport", "TASK_FRAMES", "TaskFrame",
-    "build_human_database", "build_rrtc_database", "fit_feature_dmp", "fit_gmr", "load_gmr",
-    "resample_path", "save_gmr", "task_frame",
 ]

@@ -3,14 +3,14 @@
 * :func:`build_human_database` — ERTC-HD's database: DMPs fitted to the averaged feature of a
   channel's demonstrations, generalised to random start/goal draws around the task's means
   (the task's spreads, ``TaskDef.start_spread`` / ``goal_spread``: ±0.30 m per axis for both, as
-  the experiments ran, §IV-B.3), mapped to TCP poses (:mod:`._task_frames`), closed-form IK with
+  the experiments ran, §IV-B.3), mapped to TCP poses (:mod:`ertchd.tasks._frame`), closed-form IK with
   the minimum-jerk branch choice within the problems' IK family
-  (:data:`ertchd.world.PROBLEM_FAMILY`), jerk limit 1.0 (paper §III-D.4).  The draws come from
+  (:data:`ertchd.tasks.PROBLEM_FAMILY`), jerk limit 1.0 (paper §III-D.4).  The draws come from
   the ``experiences/draws`` seed stream (:mod:`ertchd._seeds`) per task and channel.
 * :func:`build_rrtc_database` — ERTC-RRTC's database: RRT-Connect solutions of condition-1-like
   problems (furniture displaced within ±0.30 m) in the simplified scenes (methods.md §7), each
   resampled to the experiences' 101 waypoints by joint-space arc length.  Its problems come
-  from their own seed stream (:data:`ertchd.world.RRTC_TRAINING_STREAM`): the benchmark's
+  from their own seed stream (:data:`ertchd.tasks.RRTC_TRAINING_STREAM`): the benchmark's
   distribution, never the benchmark's draws.  RRT-Connect does not see the demonstrations, so
   one database serves both channels.
 * :func:`fit_gmr` — GMR-RRT's model: a Gaussian mixture over (phase, configuration) of the
@@ -31,10 +31,12 @@ from ertchd._seeds import stream_seed
 from ertchd.dmp import DMP
 from ertchd.experience._database import ExperienceDatabase
 from ertchd.experience._generate import GenerationResult, generate_experiences
-from ertchd.experience._task_frames import task_frame
 from ertchd.feature import N_POINTS
+from ertchd.planners import GaussianMixtureRegression, RRTConnect
 from ertchd.robot import ik_batch
-from ertchd.world import PROBLEM_FAMILY, RRTC_TRAINING_STREAM, TaskDef, get_task
+from ertchd.tasks import PROBLEM_FAMILY, RRTC_TRAINING_STREAM, TaskDef, get_task, problem_set, scene_digest
+from ertchd.tasks._frame import task_frame
+from ertchd.world import PathAuditor, World, planner_problem
 
 
 def fit_feature_dmp(feature: np.ndarray) -> DMP:
@@ -57,7 +59,6 @@ def _scene_metadata(tdef: TaskDef) -> dict:
     """Provenance of a user's scene for a database's metadata (nothing for built-in tasks)."""
     if tdef.scene is None:
         return {}
-    from ertchd.world import scene_digest
 
     return {"user_scene": tdef.scene.name, "user_scene_sha256": scene_digest(tdef.scene)}
 
@@ -72,7 +73,7 @@ def build_human_database(task: str | TaskDef, channel: str, feature: np.ndarray,
     Parameters
     ----------
     task : str or TaskDef
-        A task name, or a user's scene (:meth:`ertchd.world.TaskDef.from_scene`): the draws
+        A task name, or a user's scene (:meth:`ertchd.tasks.TaskDef.from_scene`): the draws
         are then centred on its targets' mean start and goal (``TaskFrame.means``); seed
         stream and labels stay the task's, the metadata names the scene.
     channel : str
@@ -86,7 +87,7 @@ def build_human_database(task: str | TaskDef, channel: str, feature: np.ndarray,
         Half-widths of the uniform start/goal draws; default the task's
         (``TaskDef.start_spread`` / ``goal_spread``).
     family : int or None
-        IK family of the experiences; default the problems' (:data:`ertchd.world.PROBLEM_FAMILY`),
+        IK family of the experiences; default the problems' (:data:`ertchd.tasks.PROBLEM_FAMILY`),
         None: any (only for comparisons: experiences of other families are never usable).
 
     Raises
@@ -150,7 +151,7 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
     """ERTC-RRTC's database: up to ``n`` RRT-Connect solutions in simplified, displaced scenes.
 
     Problems are drawn as condition 1's (furniture ±0.30 m, random target) in the simplified
-    scenes, from the :data:`~ertchd.world.RRTC_TRAINING_STREAM` seed stream of ``seed`` (never
+    scenes, from the :data:`~ertchd.tasks.RRTC_TRAINING_STREAM` seed stream of ``seed`` (never
     the benchmark's draws); each is solved once by our :class:`~ertchd.planners.RRTConnect` within
     ``time_limit``; an unsolved draw is replaced by the next one and counted in the report.
     Only paths that pass the independent dense re-check are stored.
@@ -167,7 +168,7 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
     Which draws succeed under a budget depends on the machine's speed, as any time limit
     does.
 
-    ``task`` may be a user's scene (:meth:`ertchd.world.TaskDef.from_scene`): the training
+    ``task`` may be a user's scene (:meth:`ertchd.tasks.TaskDef.from_scene`): the training
     problems are then drawn around its nominal scene, simplified by the task's tag (its
     shapes must carry it); seeds and labels stay the task's, the metadata names the scene.
 
@@ -184,10 +185,6 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
     RuntimeError
         More than ``50 n`` attempts without ``n`` experiences (and no budget ended it first).
     """
-    from ertchd.bench import planner_problem
-    from ertchd.planners import RRTConnect
-    from ertchd.world import PathAuditor, World, problem_set
-
     if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, float))
                                or not math.isfinite(budget) or budget <= 0):
         raise ValueError(f"budget must be a positive number of seconds or None, got {budget!r}")
@@ -248,8 +245,6 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
 
 def fit_gmr(db: ExperienceDatabase, n_components: int = 8, seed: int = 0):
     """GMR-RRT's model fitted to the experiences of ``db`` (phase → configuration)."""
-    from ertchd.planners import GaussianMixtureRegression
-
     return GaussianMixtureRegression(n_components=n_components, seed=seed).fit(db.paths)
 
 
@@ -265,8 +260,6 @@ def save_gmr(gmr, path) -> None:
 
 def load_gmr(path):
     """A :class:`~ertchd.planners.GaussianMixtureRegression` from :func:`save_gmr`'s file."""
-    from ertchd.planners import GaussianMixtureRegression
-
     try:
         with np.load(path) as z:
             gmr = GaussianMixtureRegression(n_components=int(z["n_components"]), seed=int(z["seed"]))

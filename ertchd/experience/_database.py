@@ -29,6 +29,8 @@ import polars as pl
 from numpy.typing import ArrayLike, NDArray
 
 from ertchd._io import atomic_path
+from ertchd.planners import select_experience
+from ertchd.robot import JOINT_LIMITS
 
 __all__ = [
     "FORMAT_VERSION",
@@ -58,8 +60,6 @@ up to rounding."""
 def _robot_limits(robot: str) -> NDArray[np.float64] | None:
     """Joint limits (dof, 2) of a robot this package knows, or None."""
     if robot == "elfin5":
-        from ertchd.robot import JOINT_LIMITS
-
         return JOINT_LIMITS
     return None
 
@@ -207,7 +207,6 @@ class ExperienceDatabase:
         g = np.asarray(goal, dtype=float)
         if s.shape != (dof,) or g.shape != (dof,):
             raise ValueError(f"start and goal must have shape ({dof},), got {s.shape}, {g.shape}")
-        from ertchd.planners import select_experience
 
         return select_experience(self._starts, self._goals, s, g)
 

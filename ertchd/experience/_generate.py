@@ -10,7 +10,7 @@ point has no IK solution or the maximum jerk exceeds the threshold (1.0 rad per 
 IK family.  With ``family`` given, only IK branches in that shoulder/elbow family
 (:func:`ertchd.robot.ik_family`) are candidates, and a draw with a waypoint that has IK
 solutions but none in the family is rejected (counted as ``"family"``).  The benchmark's
-problems are all posed in :data:`ertchd.world.PROBLEM_FAMILY`, and ERTC maps an experience onto
+problems are all posed in :data:`ertchd.tasks.PROBLEM_FAMILY`, and ERTC maps an experience onto
 a query by a joint-space translation: an experience from another family would be mapped by
 a jump of about π in J1 or across the elbow, so it could never be repaired.  Restricting the
 jerk DP (rather than storing every family and letting selection pick) keeps the paper's one
@@ -26,11 +26,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ertchd import robot
 from ertchd._progress import report_progress
 from ertchd.experience._branch import Cost, select_branches
 from ertchd.experience._database import ExperienceDatabase
 from ertchd.robot import ik_family
-from ertchd.world import EXPERIMENT_GOAL_SPREAD, EXPERIMENT_START_SPREAD
+from ertchd.tasks import EXPERIMENT_GOAL_SPREAD, EXPERIMENT_START_SPREAD
 
 __all__ = [
     "DEFAULT_GOAL_SPREAD",
@@ -147,7 +148,7 @@ def pose_from_feature_in_frame(
     if frame.shape != (4, 4):
         raise ValueError(f"base_from_task must be 4x4, got {frame.shape}")
     if pose_fn is None:
-        from ertchd.robot import pose_from_position_pitch_yaw as pose_fn
+        pose_fn = robot.pose_from_position_pitch_yaw
 
     def pose_from_feature(feature: NDArray[np.float64]) -> NDArray[np.float64]:
         f = np.asarray(feature, dtype=float)
@@ -290,7 +291,7 @@ def generate_experiences(
     if max_draws is None:
         max_draws = 100 * n
     if ik is None and ik_batch is None:
-        from ertchd.robot import ik
+        ik = robot.ik
     rng = np.random.default_rng(seed)
 
     paths, feats, starts, goals, costs, jerks = [], [], [], [], [], []

@@ -40,6 +40,7 @@ from mcap.writer import CompressionType, Writer
 
 from ertchd._io import temp_sibling
 from ertchd.record._json import dumps, json_schema
+from ertchd.robot import fk
 
 __all__ = ["JOINT_NAMES", "McapRecorder", "TopicSummary", "read_mcap_json", "read_mcap_metadata",
            "read_mcap_summary"]
@@ -403,7 +404,6 @@ class McapRecorder:
         """
         from scipy.spatial.transform import Rotation
 
-        from ertchd.robot import fk
 
         t0, dt = _ns(t0, "t0"), _ns(dt, "dt")
         T = np.asarray(fk(_array(path, (None, 6), "path"))).reshape(-1, 4, 4)

@@ -29,6 +29,8 @@ from scipy.spatial.transform import Rotation
 
 from ertchd.record._rerun import _check, finite_runs, log_joint_scalars
 from ertchd.robot import fk, urdf_text
+from ertchd.world import World
+from ertchd.world._world import robot_urdf_with_held_object
 
 __all__ = ["log_experiences", "log_robot_path", "log_scene", "log_trees", "rgba8", "typical_experience",
            "urdf_visuals"]
@@ -82,7 +84,6 @@ def _robot_urdf(scene_spec: Any | None) -> str:
     """The robot URDF with the scene's held object (if any)."""
     if scene_spec is None or scene_spec.held_object is None:
         return urdf_text()
-    from ertchd.world._world import robot_urdf_with_held_object
 
     return robot_urdf_with_held_object(scene_spec)
 
@@ -174,8 +175,6 @@ def _log_urdf_robot(rec: rr.RecordingStream, text: str, q: np.ndarray, entity: s
 
 def _log_link_robot(rec: rr.RecordingStream, text: str, scene_spec: Any, q: np.ndarray, entity: str,
                     timeline: str, seq: np.ndarray) -> None:
-    from ertchd.world import World
-
     visuals = urdf_visuals(text)
     for link, items in visuals.items():
         for k, arch in enumerate(_visual_archetypes(items)):

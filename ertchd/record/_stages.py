@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import polars as pl
 
+from ertchd.demo import demo_arrays, load_demo, open_video
 from ertchd.record._blueprints import blueprint_for
 from ertchd.record._mcap import McapRecorder
 from ertchd.record._rerun import (
@@ -34,6 +35,7 @@ from ertchd.record._rerun_world import (
     log_trees,
     typical_experience,
 )
+from ertchd.robot import fk
 
 _JOINTS = ("shoulder", "elbow", "wrist", "hand")
 
@@ -55,8 +57,6 @@ def write_demonstration_recordings(demo_folders: Sequence[Path], out_dir: Path,
     ``demo_folders`` are folders written by :func:`ertchd.demo.write_demo`; the first
     ``max_video_demos`` with a video contribute their frames (the rest only their tracks).
     """
-    from ertchd.demo import demo_arrays, load_demo, open_video
-
     rrd, mcap = _paths(out_dir, "demonstrations")
     videos = 0
     with open_recording(stage_app_id("demonstrations"), recording_id, rrd,
@@ -123,8 +123,6 @@ def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Pat
     (:func:`~ertchd.record._rerun_world.typical_experience`, the medoid of the TCP traces).
     MCAP: the scene and every experience's joint path.
     """
-    from ertchd.robot import fk
-
     paths = np.asarray(paths, dtype=float)
     if paths.ndim != 3 or paths.shape[2] != 6 or len(paths) == 0:
         raise ValueError(f"paths must have shape (m, n, 6) with m >= 1, got {paths.shape}")
@@ -149,8 +147,6 @@ def write_plan_recording(scene_spec: Any, path: np.ndarray, out_dir: Path, recor
                          trees: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> tuple[Path, Path]:
     """One planned path (k, 6) in its scene, with the experience it came from and the trees
     (nodes (n, 6), parent index (n,)) drawn as TCP positions."""
-    from ertchd.robot import fk
-
     rrd, mcap = _paths(out_dir, name)
     with open_recording(stage_app_id("planning"), recording_id, rrd,
                         blueprint=blueprint_for("planning")) as rec, McapRecorder(mcap) as mc:

@@ -77,7 +77,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
-from ertchd.world._spec import SceneSpec
+from ertchd.robot import JOINT_LIMITS, urdf_text
+from ertchd.world._spec import SceneSpec, Shape
 
 _T_IMPORT = time.perf_counter()
 
@@ -289,7 +290,7 @@ def compile_geometry(urdf: str, scene: SceneSpec, self_pairs: set[frozenset[str]
         A shape the fast path cannot bound (the caller falls back to PyBullet).
     """
     if limits is None:
-        from ertchd.robot import JOINT_LIMITS as limits
+        limits = JOINT_LIMITS
     limits = np.asarray(limits, dtype=np.float64)
     root = ET.fromstring(urdf)
     links = [ln.get("name") for ln in root.findall("link")]
@@ -1889,12 +1890,8 @@ def warm_up() -> float:
     if _COMPILE_SECONDS is not None:
         return 0.0
     t0 = time.perf_counter()
-    from ertchd.world._spec import Shape
-
     scene = SceneSpec("warm-up", "none", (Shape("b", "box", (0.1, 0.1, 0.1), (1.0, 0.0, 0.0)),
                                           Shape("c", "cylinder", (0.1, 0.1, 0.0), (0.0, 1.0, 0.0))))
-    from ertchd.robot import JOINT_LIMITS, urdf_text
-
     geom = compile_geometry(urdf_text(), scene, set())
     radii = np.ones(6)
     K = pack(geom, JOINT_LIMITS, np.array([0.0025, TOL, EPS_INVALID, 1.0, 1.0, 0.005,

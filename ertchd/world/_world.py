@@ -132,6 +132,9 @@ def robot_urdf_with_held_object(scene: SceneSpec) -> str:
     return text.replace("</robot>\n", "".join(parts) + "</robot>\n")
 
 
+# _LAZY_FAST: ``_fast`` is imported where a World first needs it, not at the top: importing it
+# compiles (or loads from numba's cache) its signature-typed kernels, about 2 s per process,
+# which a PyBullet-only World (``fast=False``), the CLI and the flows' workers need not pay.
 _MAX_COMPOUND = 16
 """PyBullet's createCollisionShapeArray keeps at most 16 children and silently drops the rest."""
 
@@ -229,7 +232,7 @@ class World:
         return self._F is not None
 
     def _compile_fast(self) -> None:
-        from ertchd.world import _fast
+        from ertchd.world import _fast  # not at the top: see _LAZY_FAST
 
         _fast.warm_up()
         try:
@@ -423,7 +426,7 @@ class World:
 
     def _is_valid_rest(self, q: np.ndarray, status: int) -> bool:
         """The fast path's other answers: undecided (PyBullet decides), or bad input."""
-        from ertchd.world import _fast
+        from ertchd.world import _fast  # not at the top: see _LAZY_FAST
 
         if status == _fast.UNDECIDED:
             self._set(q)
@@ -439,7 +442,7 @@ class World:
             raise ConfigurationError(f"configurations must have shape (n, 6), got {qs.shape}")
         if self._F is None:
             return np.array([self.is_valid(q) for q in qs], dtype=bool)
-        from ertchd.world._fast import NONFINITE, UNDECIDED, VALID
+        from ertchd.world._fast import NONFINITE, UNDECIDED, VALID  # see _LAZY_FAST
 
         status = self._classify_batch(np.ascontiguousarray(qs), self._F, self._no_motion)[:, 0]
         bad = np.flatnonzero(status == NONFINITE)
@@ -542,7 +545,7 @@ class World:
         """The motion entry point's other answers: states left to PyBullet, bad input, or a
         grid scratch too short (outside the joint limits only: it is sized for any motion
         inside them)."""
-        from ertchd.world import _fast
+        from ertchd.world import _fast  # not at the top: see _LAZY_FAST
 
         if code == _fast.PENDING:
             row = self._W[_fast.COUNT_ROW]

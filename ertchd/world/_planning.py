@@ -1,13 +1,25 @@
-"""Bridge from the world's planning problems to the planners' problem definition."""
+"""The world as the planners see it: a task's problem posed on ``ertchd.planners``' protocols."""
 
 from __future__ import annotations
 
+from typing import Protocol
+
+import numpy as np
+
 from ertchd.planners import JointSpace, Problem
 from ertchd.robot import JOINT_LIMITS
-from ertchd.world import PathAuditor, PlanningProblem, World
+from ertchd.world._world import PathAuditor, World
 
 
-def planner_problem(problem: PlanningProblem, world: World,
+class PosedProblem(Protocol):
+    """What :func:`planner_problem` reads of a problem (e.g. ``ertchd.tasks.PlanningProblem``)."""
+
+    id: str
+    start: np.ndarray
+    goal: np.ndarray
+
+
+def planner_problem(problem: PosedProblem, world: World,
                     auditor: PathAuditor | None = None) -> Problem:
     """A :class:`ertchd.planners.Problem` whose checkers are ``world`` (planning) and
     ``auditor`` (the independent dense re-check of returned paths, if given)."""

@@ -2,7 +2,7 @@
 
 A scene file is a :class:`~ertchd.world.SceneSpec` in JSON (``SceneSpec.to_json``) whose
 ``task`` names the built-in task it replaces.  The task keeps its name, demonstrator, task
-frame, time limit, simplified tag (``SIMPLIFIED_TAG``), problem ids and seed streams; the
+frame, time limit, simplified tag (``TaskDef.simplified_tag``), problem ids and seed streams; the
 file brings the furniture (``shapes``; ``movable`` ones are what condition 1 displaces), the
 held object, and in ``meta["targets"]`` one entry per target::
 
@@ -17,9 +17,9 @@ not in this target's scene (e.g. the object the robot holds at the start, which 
 targets see on the shelf).  Without ``meta["targets"]`` the built-in task's targets (and
 their start/goal vias) are used with the one scene.
 
-From the file, :func:`task_from_scene` makes a :class:`~ertchd.world.TaskDef` that every
+From the file, :func:`task_from_scene` makes a :class:`~ertchd.tasks.TaskDef` that every
 consumer of tasks accepts in place of the name (``get_task``, ``build_scene``,
-``make_problem``, ``problem_set``, ``ertchd.experience.task_frame``,
+``make_problem``, ``problem_set``, ``task_frame``,
 ``build_human_database``, ``build_rrtc_database``; for trials ``TrialContext.scenes``):
 
 * target ``t``'s nominal scene (condition 2) is the file's shapes without ``absent``, named
@@ -32,11 +32,13 @@ consumer of tasks accepts in place of the name (``get_task``, ``build_scene``,
 :func:`check_task_scene` refuses, with one line naming the shape or target and the fix, a
 scene whose furniture overlaps the robot's base or J1 column (asked of PyBullet through
 :class:`~ertchd.world.World`) and a target whose start or goal pose has no IK solution in the
-problems' family (:data:`~ertchd.world.PROBLEM_FAMILY`) or collides in all of them.
+problems' family (:data:`~ertchd.tasks.PROBLEM_FAMILY`) or collides in all of them.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -46,8 +48,12 @@ from typing import Any
 
 import numpy as np
 
-from ertchd.world._spec import SceneSpec, SceneSpecError, _vec
-from ertchd.world._tasks import TaskDef, Via, get_task
+from ertchd.robot import JOINT_LIMITS, branch_labels, ik_batch
+from ertchd.tasks._def import TaskDef, Via, tcp_pose
+from ertchd.tasks._problems import HOME, PROBLEM_FAMILY, UnreachableError, choose_start_goal
+from ertchd.tasks._registry import get_task
+from ertchd.world import BaseIntersectionError, SceneSpec, SceneSpecError, World
+from ertchd.world._spec import _vec
 
 TARGETS_KEY = "targets"
 """Key of the targets' start/goal poses in a scene file's ``meta``."""
@@ -196,8 +202,10 @@ def task_from_scene(spec: SceneSpec, check: bool = True) -> TaskDef:
         n = len(targets)
         absent = tuple(t.absent for t in targets)
         outline = partial(_user_outline, tuple((t.start, t.goal) for t in targets))
-    tdef = TaskDef(base.name, n, base.time_limit, partial(_user_build, spec, absent), outline,
-                   base.start_spread, base.goal_spread, scene=spec)
+    # Every other fact (time limit, spreads, pitch offset, demonstrations, simplified tag)
+    # stays the built-in task's.
+    tdef = replace(base, n_targets=n, build=partial(_user_build, spec, absent), outline=outline,
+                   scene=spec)
     if check:
         check_task_scene(tdef)
     return tdef
@@ -211,8 +219,6 @@ def _describe(via: Via) -> str:
 def _column_blocked(world: Any) -> bool:
     """True when link1 (the J1 column and J2 housing) touches the scene at every sampled J1
     angle: the column is then inside the furniture, so no configuration is valid."""
-    from ertchd.robot import JOINT_LIMITS
-
     lo, hi = JOINT_LIMITS[0]
     for q1 in np.linspace(lo, hi, _COLUMN_SAMPLES):
         q = np.zeros(6)
@@ -224,8 +230,6 @@ def _column_blocked(world: Any) -> bool:
 
 def _overlapping_shapes(scene: SceneSpec, column: bool) -> list[str]:
     """Names of the shapes that alone overlap the base (or, ``column``, block the column)."""
-    from ertchd.world._world import BaseIntersectionError, World
-
     out = []
     for s in scene.shapes:
         single = replace(scene, shapes=(s,))
@@ -243,11 +247,8 @@ def pose_problem(world: Any, via: Via) -> str | None:
     """Why ``via`` cannot be a problem's start or goal in ``world``'s scene, or None.
 
     The reasons (with the fix): no IK solution inside the joint limits; IK solutions only
-    outside :data:`~ertchd.world.PROBLEM_FAMILY`; every solution of that family in collision
+    outside :data:`~ertchd.tasks.PROBLEM_FAMILY`; every solution of that family in collision
     (naming the links and what they touch)."""
-    from ertchd.robot import branch_labels, ik_batch
-    from ertchd.world._problems import HOME, PROBLEM_FAMILY, tcp_pose
-
     q, ok = ik_batch(tcp_pose(via)[None])
     q, ok = q[0], ok[0]
     if not ok.any():
@@ -282,14 +283,11 @@ def check_task_scene(tdef: TaskDef) -> None:
     2. no shape blocks the J1 column (link1 touches the scene at every sampled J1 angle);
     3. the start and the goal pose each have a collision-free IK solution in the problems'
        family (:func:`pose_problem`), and a start/goal pair is found as for the benchmark's
-       problems (:func:`ertchd.world.choose_start_goal`).
+       problems (:func:`ertchd.tasks.choose_start_goal`).
 
     The first failure ends the check with one line naming the shapes or the target, the
     pose, the reason and the fix.
     """
-    from ertchd.world._problems import UnreachableError, choose_start_goal, tcp_pose
-    from ertchd.world._world import BaseIntersectionError, World
-
     label = tdef.scene.name if tdef.scene is not None else tdef.name
     for t in range(tdef.n_targets):
         scene = tdef.build(t)
@@ -320,7 +318,7 @@ def check_task_scene(tdef: TaskDef) -> None:
 
 
 def load_scene_file(path: str | os.PathLike[str], check: bool = True) -> TaskDef:
-    """The :class:`~ertchd.world.TaskDef` of a scene file (see the module docstring).
+    """The :class:`~ertchd.tasks.TaskDef` of a scene file (see the module docstring).
 
     Raises
     ------
@@ -346,9 +344,6 @@ def load_scene_file(path: str | os.PathLike[str], check: bool = True) -> TaskDef
 
 def scene_digest(spec: SceneSpec) -> str:
     """SHA-256 of a scene's canonical JSON (for provenance records)."""
-    import hashlib
-    import json
-
     return hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True).encode()).hexdigest()
 
 

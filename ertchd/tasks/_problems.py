@@ -27,9 +27,9 @@ import numpy as np
 
 from ertchd._seeds import stream_generator
 from ertchd.robot import branch_labels, ik_batch, ik_family, pose_from_position_pitch_yaw
-from ertchd.world._spec import SceneSpec, SceneSpecError
-from ertchd.world._tasks import TASK_NAMES, TaskDef, Via, build_scene, get_task
-from ertchd.world._world import BaseIntersectionError, World
+from ertchd.tasks._def import TaskDef, tcp_pose
+from ertchd.tasks._registry import TASK_NAMES, build_scene, get_task
+from ertchd.world import BaseIntersectionError, SceneSpec, SceneSpecError, World
 
 HOME = np.array([0.0, -0.3, 1.9, 0.0, -0.63, 0.0])
 """Reference configuration for the branch choice: elbow up, forearm forward and down, tool
@@ -89,12 +89,6 @@ class ProblemSet:
     problems: list[PlanningProblem]
     redraws: int = 0
     redraw_reasons: dict[str, int] = field(default_factory=dict)
-
-
-def tcp_pose(via: Via) -> np.ndarray:
-    """4×4 TCP pose of a via pose."""
-    return pose_from_position_pitch_yaw(np.asarray(via.position), np.asarray(via.pitch),
-                                        np.asarray(via.yaw))
 
 
 def valid_branches(world: World, pose: np.ndarray) -> dict[int, np.ndarray]:
@@ -177,7 +171,7 @@ def problem_set(task: str | TaskDef, condition: str, seed: int = 0,
     Parameters
     ----------
     task : str or TaskDef
-        One of :data:`ertchd.world.TASK_NAMES`, or a user's scene
+        One of :data:`ertchd.tasks.TASK_NAMES`, or a user's scene
         (:meth:`TaskDef.from_scene`): condition 2 is then one problem per target of the
         user's nominal scene and condition 1 is drawn around it with the task's seed stream.
     condition : str

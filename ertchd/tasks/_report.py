@@ -7,10 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ertchd._io import atomic_write_json
-from ertchd.world._problems import CONDITIONS, ProblemSet, problem_set, scripted_path
-from ertchd.world._render import render_scene
-from ertchd.world._tasks import TASK_NAMES, get_task
-from ertchd.world._world import PathAuditor, World
+from ertchd.tasks._problems import CONDITIONS, ProblemSet, problem_set, scripted_path
+from ertchd.tasks._registry import TASK_NAMES, get_task
+from ertchd.world import PathAuditor, World, render_scene
 
 CAMERAS = {
     "shelf_pick": {"eye": (-0.45, -1.3, 1.05), "target": (0.5, 0.15, 0.45)},

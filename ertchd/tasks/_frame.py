@@ -9,7 +9,8 @@ line).  The hand's yaw is the tool's yaw.  The hand's pitch maps to the tool's p
 per-task offset: a person placing an object into a box from above keeps the forearm inclined
 (about 63° down) while the robot's gripper points straight down, so ``box_place`` adds
 π/2 − 1.1 rad; on the shelf and the wall, forearm and tool are both level (offset 0).  Roll is
-0 (the paper's second heuristic).
+0 (the paper's second heuristic).  Each task states its offset (``TaskDef.pitch_offset``, in
+its module); the mapping and the grasp distance are here.
 
     TCP position = wrist + GRASP_FROM_WRIST · d(pitch_h, yaw)
     tool pitch   = pitch_h + pitch_offset,   tool yaw = yaw,   roll = 0
@@ -72,23 +73,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ertchd.robot import direction_from_pitch_yaw, pose_from_position_pitch_yaw
-from ertchd.world import TASK_NAMES, TaskDef, Via, get_task
-from ertchd.world._problems import tcp_pose
+from ertchd.tasks._def import TaskDef, Via, tcp_pose
+from ertchd.tasks._registry import TASK_NAMES, get_task
 
 GRASP_FROM_WRIST = 0.08
 """Wrist → grasp point (the robot's TCP) along the forearm direction, m: the middle of the grasp
 of an adult hand (see the module docstring for its origin and how to measure it)."""
-
-# Tool pitch minus tracked forearm pitch per task: the box is placed with the forearm at
-# 1.1 rad (≈ 63°) and the gripper straight down (π/2); see the module docstring.
-_PITCH_OFFSET = {"shelf_pick": 0.0, "box_place": np.pi / 2 - 1.1, "hook_hang": 0.0}
 
 
 @dataclass(frozen=True)
 class TaskFrame:
     """The feature → TCP mapping of one task (see the module docstring).
 
-    ``task_def``: a user's scene for the task (:meth:`ertchd.world.TaskDef.from_scene`);
+    ``task_def``: a user's scene for the task (:meth:`ertchd.tasks.TaskDef.from_scene`);
     its targets' poses then give :meth:`outline` and :meth:`means`, the mapping stays the
     task's."""
 
@@ -138,9 +135,9 @@ class TaskFrame:
 
 def task_frame(task: str | TaskDef) -> TaskFrame:
     """The :class:`TaskFrame` of ``task`` (a clear error for an unknown name); a user's
-    scene (:class:`~ertchd.world.TaskDef` with ``scene``) keeps its task's mapping."""
+    scene (:class:`~ertchd.tasks.TaskDef` with ``scene``) keeps its task's mapping."""
     tdef = get_task(task)
-    return TaskFrame(tdef.name, float(_PITCH_OFFSET[tdef.name]),
+    return TaskFrame(tdef.name, float(tdef.pitch_offset),
                      task_def=tdef if tdef.scene is not None else None)
 
 

@@ -1,0 +1,84 @@
+"""The tasks' home: every fact of a task, the problems posed in it, and a user's own scene.
+
+A task (:class:`TaskDef`, one module per built-in task: :mod:`~ertchd.tasks.shelf_pick`,
+:mod:`~ertchd.tasks.box_place`, :mod:`~ertchd.tasks.hook_hang`) is its scene recipe, via
+outline, targets, time limit, the human → robot mapping's pitch offset (:class:`TaskFrame`),
+the spreads of its experiences' start/goal draws and its default demonstrations.  The
+problems of the paper's two conditions (:func:`problem_set`) and a user's scene file in
+place of a built-in task's scenes (:func:`load_scene_file`) live here too.
+
+>>> from ertchd.tasks import get_task, task_frame
+>>> t = get_task("box_place")
+>>> t.n_targets, t.time_limit, t.simplified_tag
+(8, 20.0, 'box_contents')
+>>> task_frame("box_place").outline(0).shape
+(4, 5)
+"""
+
+from ertchd.tasks._def import EXPERIMENT_GOAL_SPREAD, EXPERIMENT_START_SPREAD, TaskDef, Via, tcp_pose
+from ertchd.tasks._frame import GRASP_FROM_WRIST, TASK_FRAMES, TaskFrame, task_frame
+from ertchd.tasks._problems import (
+    BENCHMARK_STREAM,
+    CONDITIONS,
+    HOME,
+    PROBLEM_FAMILY,
+    RRTC_TRAINING_STREAM,
+    PlanningProblem,
+    ProblemSet,
+    UnreachableError,
+    choose_start_goal,
+    make_problem,
+    problem_set,
+    scripted_path,
+    valid_branches,
+)
+from ertchd.tasks._registry import TASK_NAMES, TASKS, build_scene, get_task
+from ertchd.tasks._userscene import (
+    TARGETS_KEY,
+    SceneCheckError,
+    UserTarget,
+    check_task_scene,
+    load_scene_file,
+    scene_digest,
+    scene_targets,
+    scene_with_targets,
+    task_from_scene,
+)
+
+__all__ = [
+    "BENCHMARK_STREAM",
+    "CONDITIONS",
+    "EXPERIMENT_GOAL_SPREAD",
+    "EXPERIMENT_START_SPREAD",
+    "GRASP_FROM_WRIST",
+    "HOME",
+    "PROBLEM_FAMILY",
+    "RRTC_TRAINING_STREAM",
+    "TARGETS_KEY",
+    "TASKS",
+    "TASK_FRAMES",
+    "TASK_NAMES",
+    "PlanningProblem",
+    "ProblemSet",
+    "SceneCheckError",
+    "TaskDef",
+    "TaskFrame",
+    "UnreachableError",
+    "UserTarget",
+    "Via",
+    "build_scene",
+    "check_task_scene",
+    "choose_start_goal",
+    "get_task",
+    "load_scene_file",
+    "make_problem",
+    "problem_set",
+    "scene_digest",
+    "scene_targets",
+    "scene_with_targets",
+    "scripted_path",
+    "task_frame",
+    "task_from_scene",
+    "tcp_pose",
+    "valid_branches",
+]
