@@ -8,6 +8,10 @@ record.
 
 from __future__ import annotations
 
+# Each command imports the library rooms it uses inside its own function, on purpose: `ertchd
+# --help` and a refused argument answer in under a second, while importing the whole library
+# (numba kernels, PyBullet, Rerun, OMPL) takes about 6 s.  The layers are still checked: the
+# import-linter contract in pyproject.toml counts function-local imports too.
 import datetime as _dt
 import os
 import sys
@@ -132,8 +136,7 @@ def scenes(
     render: Annotated[bool, typer.Option(help="Write a PNG of each nominal scene.")] = True,
 ) -> None:
     """Build the problem sets of both conditions, check the nominal ones, render the scenes."""
-    from ertchd.tasks import TASK_NAMES
-    from ertchd.tasks._report import build_problem_sets
+    from ertchd.tasks import TASK_NAMES, build_problem_sets
     from ertchd.world import SceneSpecError
 
     if n_condition1 < 1:

@@ -33,6 +33,7 @@ from ertchd.tasks._problems import (
     valid_branches,
 )
 from ertchd.tasks._registry import TASK_NAMES, TASKS, build_scene, get_task
+from ertchd.tasks._report import build_problem_sets
 from ertchd.tasks._userscene import (
     TARGETS_KEY,
     SceneCheckError,
@@ -66,6 +67,7 @@ __all__ = [
     "UnreachableError",
     "UserTarget",
     "Via",
+    "build_problem_sets",
     "build_scene",
     "check_task_scene",
     "choose_start_goal",
