@@ -65,7 +65,7 @@ def demonstrations_stage(task: str, channel: str, out: Path, *, trials_per_targe
 
 
 def user_demonstrations_stage(demos: Any, out: Path) -> int:
-    """A user's demonstrations of one task (:class:`ertchd.demo.UserTaskDemos`, checked by
+    """A user's demonstrations of one task (:class:`ertchd.demo._user.UserTaskDemos`, checked by
     :func:`ertchd.demo.scan_user_demonstrations`), tracked or imported into ``out/demos``.
 
     Resumable like :func:`demonstrations_stage`.  Returns the number of demonstrations.
@@ -161,7 +161,7 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
 
     Returns
     -------
-    ertchd.experience.GenerationResult
+    ertchd.experience._generate.GenerationResult
     """
     with np.load(feature) as z:
         mean = z["mean"]

@@ -506,14 +506,8 @@ def test_png_frame_numbers_give_the_time_and_missing_ones_are_gaps(tmp_path):
 
 
 def test_png_gaps_reach_the_tracks_table_at_their_times(tmp_path):
-    from ertchd.demo import (
-        demo_arrays,
-        marker_pixels,
-        render_frame,
-        sample_outline,
-        simulate_trials,
-        track_video,
-    )
+    from ertchd.demo import demo_arrays, sample_outline, simulate_trials, track_video
+    from ertchd.demo._render import marker_pixels, render_frame
 
     cam = _small_camera()
     trial = simulate_trials(sample_outline(), 1, seed=4)[0]
@@ -665,7 +659,8 @@ def test_scenes_and_demos_refuse_an_out_that_is_a_file(tmp_path):
 
 
 def test_tracks_tables_refuse_coordinates_out_of_range(tmp_path):
-    from ertchd.demo import DemoDataError, tracks_from_arrays, write_tracks
+    from ertchd.demo import DemoDataError, write_tracks
+    from ertchd.demo._tracks import tracks_from_arrays
 
     t = np.arange(5) / 30.0
     good = np.tile([0.3, -0.1, 1.2], (5, 1))

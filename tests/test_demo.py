@@ -3,22 +3,18 @@
 import numpy as np
 import pytest
 
-from ertchd.demo import (
-    MOCAP_NOISE_MAE,
+from ertchd.demo import mocap_tracks, sample_outline, simulate_trials, split_demos, truth_table
+from ertchd.demo._demonstrator import (
     ArmDimensions,
     Outline,
     Via,
     direction_from_pitch_yaw,
     min_jerk,
-    mocap_tracks,
     pitch_yaw,
     pitch_yaw_from_direction,
-    sample_outline,
-    simulate_trials,
-    split_demos,
-    truth_table,
-    validate_truth,
 )
+from ertchd.demo._mocap import MOCAP_NOISE_MAE
+from ertchd.demo._tracks import validate_truth
 
 
 @pytest.fixture(scope="module")

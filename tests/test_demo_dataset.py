@@ -9,8 +9,8 @@ from ertchd.demo import (
     side_camera,
     simulate_trials,
     tracking_error,
-    write_demo,
 )
+from ertchd.demo._dataset import write_demo
 
 
 def test_write_and_load_demo(tmp_path):

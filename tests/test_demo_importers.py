@@ -19,9 +19,9 @@ from ertchd.demo import (
     read_plain_csv,
     read_tracks,
     read_truth,
-    validate_tracks,
     write_tracks,
 )
+from ertchd.demo._tracks import validate_tracks
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "datasets" / "samples"

@@ -12,30 +12,31 @@ from typer.testing import CliRunner
 
 from ertchd.cli import app
 from ertchd.demo import (
-    ArmDimensions,
     DemoDataError,
     DemoManifest,
-    Outline,
     RenderSettings,
-    Via,
     load_demo,
     load_demonstrations,
-    marker_pixels,
-    min_jerk,
     open_video,
-    passage_clearances,
-    pitch_yaw,
     read_tracks,
     read_truth,
     record_demonstrations,
     side_camera,
     simulate_trials,
     split_demos,
-    task_camera,
     task_outline,
     tracking_error_table,
 )
-from ertchd.demo._demonstrator import Person, person_for_seed
+from ertchd.demo._demonstrator import (
+    ArmDimensions,
+    Outline,
+    Person,
+    Via,
+    min_jerk,
+    person_for_seed,
+    pitch_yaw,
+)
+from ertchd.demo._render import marker_pixels
 from ertchd.demo._stage import TRUTH_RATE_HZ, _demo_seeds
 from ertchd.demo._tasks import (
     MIN_PASSAGE_SCATTER,
@@ -43,6 +44,8 @@ from ertchd.demo._tasks import (
     PASSAGE_SCATTER_RATIO,
     ROUTE_FRACTION,
     held_object_path_clearance,
+    passage_clearances,
+    task_camera,
 )
 from ertchd.feature import average_feature, hand_pose_from_elbow_wrist
 from ertchd.tasks import TASK_NAMES, build_scene, get_task

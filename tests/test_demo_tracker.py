@@ -9,9 +9,7 @@ from ertchd.demo import (
     RenderSettings,
     demo_arrays,
     detect_markers,
-    marker_pixels,
     open_video,
-    render_frame,
     render_frames,
     sample_outline,
     side_camera,
@@ -22,6 +20,7 @@ from ertchd.demo import (
     truth_table,
     write_video,
 )
+from ertchd.demo._render import marker_pixels, render_frame
 
 CAM = side_camera()
 

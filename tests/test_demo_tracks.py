@@ -5,17 +5,15 @@ import polars as pl
 import pytest
 
 from ertchd.demo import (
-    TRACK_SCHEMA,
     DemoDataError,
     demo_arrays,
     read_tracks,
     read_truth,
     split_demos,
-    tracks_from_arrays,
-    validate_tracks,
     write_tracks,
     write_truth,
 )
+from ertchd.demo._tracks import TRACK_SCHEMA, tracks_from_arrays, validate_tracks
 
 
 def _demo(demo_id="d0", n=20, channel="rgb", seed=0, joints=("shoulder", "elbow", "wrist")):

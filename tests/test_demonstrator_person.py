@@ -5,20 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ertchd.demo import (
-    ArmDimensions,
-    Outline,
-    Via,
-    demo_arrays,
-    ground_truth_clearance,
-    min_jerk,
-    mocap_tracks,
-    passage_clearances,
-    pitch_yaw,
-    sample_outline,
-    simulate_trials,
-    task_outline,
-)
+from ertchd.demo import demo_arrays, mocap_tracks, sample_outline, simulate_trials, task_outline
 from ertchd.demo._demonstrator import (
     GRASP_ALONG_RANGE,
     GRASP_LATERAL_MAX,
@@ -29,12 +16,18 @@ from ertchd.demo._demonstrator import (
     POSTURE_JITTER,
     REGRASP_JITTER,
     WRIST_BEND_RANGE,
+    ArmDimensions,
     Grasp,
+    Outline,
     Person,
+    Via,
     hand_frame,
+    min_jerk,
     person_for_seed,
+    pitch_yaw,
 )
-from ertchd.demo._tasks import ROUTE_FRACTION, held_object_path_clearance, outline_gap
+from ertchd.demo._stage import ground_truth_clearance
+from ertchd.demo._tasks import ROUTE_FRACTION, held_object_path_clearance, outline_gap, passage_clearances
 from ertchd.feature import average_feature
 from ertchd.tasks import TASK_NAMES
 from ertchd.tasks._frame import GRASP_FROM_WRIST

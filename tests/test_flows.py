@@ -20,10 +20,11 @@ SMOKE_PROFILE = {
 }
 
 
-COMPUTATIONS = {"ertchd.demo": ("record_demonstrations",),
-                "ertchd.experience": ("build_human_database", "build_rrtc_database"),
+COMPUTATIONS = {"ertchd.stages": ("record_demonstrations", "build_human_database"),
+                "ertchd.experience": ("build_rrtc_database",),
                 "ertchd.bench": ("write_report",)}
-"""Library calls that do a stage's work, counted while two runs overlap."""
+"""Library calls that do a stage's work, counted while two runs overlap (patched where the
+stages and flows look them up: ``ertchd.stages`` imports its two at the top)."""
 
 
 @pytest.fixture(scope="module")
@@ -290,13 +291,13 @@ def test_served_recompute_heals_once_and_runs_never_overlap(prefect_home, tmp_pa
 
 def test_failed_run_leaves_no_run_folder(prefect_home, tmp_path, monkeypatch):
     """A stage that fails before any output is published: no run folder, no empty work folder."""
-    import ertchd.demo
+    import ertchd.stages
     from flows.pipeline import pipeline, store_root
 
     def broken(*args, **kwargs):
         raise RuntimeError("demonstrations failed on purpose")
 
-    monkeypatch.setattr(ertchd.demo, "record_demonstrations", broken)
+    monkeypatch.setattr(ertchd.stages, "record_demonstrations", broken)
     profile = tmp_path / "smoke.json"
     profile.write_text(json.dumps(SMOKE_PROFILE))
     with pytest.raises(RuntimeError, match="on purpose"):

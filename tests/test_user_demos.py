@@ -14,12 +14,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "datasets"))
 
 from make_user_demos import write_user_demos  # noqa: E402
 
-from ertchd.demo import (  # noqa: E402
-    USER_CHANNEL,
-    UserDemoError,
-    load_demonstrations,
-    scan_user_demonstrations,
-)
+from ertchd.demo import UserDemoError, load_demonstrations, scan_user_demonstrations
+from ertchd.demo._user import USER_CHANNEL
 from ertchd.stages import experiences_stage, feature_stage, user_demonstrations_stage  # noqa: E402
 
 SAMPLES = Path(__file__).resolve().parents[1] / "datasets" / "samples"

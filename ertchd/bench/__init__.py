@@ -21,19 +21,12 @@ Modules, in the order a benchmark runs:
 
 from ertchd.bench._arena import OMPL_STATUS_NAMES, format_log, write_arena_db, write_logs
 from ertchd.bench._claims import where_we_differ
-from ertchd.bench._execute import (
-    CHANNEL_OF_CONDITION,
-    PLANNERS,
-    TrialContext,
-    TrialExecutor,
-    problem_ids,
-    user_scenes,
-)
+from ertchd.bench._execute import CHANNEL_OF_CONDITION, TrialContext, TrialExecutor, problem_ids, user_scenes
 from ertchd.bench._figure import fig8
 from ertchd.bench._markdown import markdown_report
 from ertchd.bench._metrics import measures_from_result, path_length, path_smoothness
 from ertchd.bench._paper import MIN_RUNS, PAPER_RESULTS
-from ertchd.bench._plan import EXIT_CODES, PlanQueryError, PlanQueryResult, plan_query
+from ertchd.bench._plan import EXIT_CODES, PlanQueryError, plan_query
 from ertchd.bench._profiles import (
     PAPER_PLANNERS,
     PAPER_TIME_LIMITS,
@@ -45,61 +38,54 @@ from ertchd.bench._profiles import (
 )
 from ertchd.bench._report import write_report
 from ertchd.bench._runner import ChunkJob, make_row, run_trials
-from ertchd.bench._schema import ROW_SCHEMA, STATUSES, RowSchemaError, rows_frame, validate_row
+from ertchd.bench._schema import ROW_SCHEMA, RowSchemaError, rows_frame, validate_row
 from ertchd.bench._specs import TrialSpec, chunks, trial_seed, trial_specs
 from ertchd.bench._stats import bootstrap_ci, significance, summary, time_reduction
 from ertchd.bench._store import ResultStore
 
 __all__ = [
-    # profiles
+    "CHANNEL_OF_CONDITION",
+    "EXIT_CODES",
+    "MIN_RUNS",
+    "OMPL_STATUS_NAMES",
     "PAPER_PLANNERS",
+    "PAPER_RESULTS",
     "PAPER_TIME_LIMITS",
     "PROFILES",
-    "Profile",
-    "get_profile",
-    "load_profile",
-    "worst_case_seconds",
-    # trials
-    "CHANNEL_OF_CONDITION",
-    "PLANNERS",
     "ROW_SCHEMA",
-    "STATUSES",
     "ChunkJob",
+    "PlanQueryError",
+    "Profile",
     "ResultStore",
     "RowSchemaError",
     "TrialContext",
     "TrialExecutor",
     "TrialSpec",
+    "bootstrap_ci",
     "chunks",
+    "fig8",
+    "format_log",
+    "get_profile",
+    "load_profile",
     "make_row",
+    "markdown_report",
     "measures_from_result",
     "path_length",
     "path_smoothness",
+    "plan_query",
     "problem_ids",
     "rows_frame",
     "run_trials",
+    "significance",
+    "summary",
+    "time_reduction",
     "trial_seed",
     "trial_specs",
     "user_scenes",
     "validate_row",
-    # statistics and report
-    "MIN_RUNS",
-    "OMPL_STATUS_NAMES",
-    "PAPER_RESULTS",
-    "bootstrap_ci",
-    "fig8",
-    "format_log",
-    "markdown_report",
-    "significance",
-    "summary",
-    "time_reduction",
     "where_we_differ",
+    "worst_case_seconds",
     "write_arena_db",
     "write_logs",
     "write_report",
-    # one planning query
-    "EXIT_CODES",
-    "PlanQueryError",
-    "PlanQueryResult",
-    "plan_query",
 ]

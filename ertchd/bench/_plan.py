@@ -319,7 +319,7 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     gmr : path, optional
         GMR-RRT's model (``save_gmr``'s ``gmr.npz``); required for GMR-RRT.
     planner : str
-        One of :data:`ertchd.bench.PLANNERS`; ERTC planners use the benchmark's settings
+        One of :data:`ertchd.bench._profiles.PLANNERS`; ERTC planners use the benchmark's settings
         (``TrialContext().ertc_settings()``).
     time_limit : float, optional
         Seconds; default the task's (60 / 20 / 60 s).

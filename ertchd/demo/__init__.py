@@ -9,165 +9,51 @@ apparent size (:func:`track_video`) -> tracks tables in Parquet (:func:`write_tr
 Task frame: x forward from the body, y to its left, z up (metres, at the task start).
 """
 
-from ._camera import Camera, intrinsics, look_at, side_camera
-from ._dataset import DemoRecord, load_demo, write_demo
-from ._demonstrator import (
-    ArmDimensions,
-    ArmMotion,
-    Outline,
-    Trial,
-    Via,
-    best_swivel,
-    direction_from_pitch_yaw,
-    elbow_position,
-    make_motion,
-    min_jerk,
-    natural_shoulders,
-    natural_upper_arm,
-    pitch_yaw,
-    pitch_yaw_from_direction,
-    sample_outline,
-    simulate_trials,
-)
-from ._importers import (
-    MEDIAPIPE_LANDMARKS,
-    OPENPOSE_BODY25,
+from ertchd.demo._camera import Camera, side_camera
+from ertchd.demo._dataset import load_demo
+from ertchd.demo._demonstrator import sample_outline, simulate_trials
+from ertchd.demo._importers import (
     TASK_FROM_IMAGE_AXES,
     read_mediapipe_csv,
     read_mediapipe_json,
     read_openpose_json,
     read_plain_csv,
 )
-from ._markers import DEFAULT_MARKER_RADIUS, MARKERS, MarkerSpec
-from ._mediapipe import track_video_mediapipe
-from ._mocap import MOCAP_NOISE_MAE, mocap_tracks, truth_table
-from ._render import (
-    RenderSettings,
-    frame_times,
-    make_background,
-    marker_pixels,
-    render_frame,
-    render_frames,
-)
-from ._stage import (
-    STAGE_CHANNELS,
-    DemoEntry,
-    DemoManifest,
-    Demonstrations,
-    demo_id_for,
-    ground_truth_clearance,
-    load_demonstrations,
-    record_demonstrations,
-    render_demo_frames,
-    tracking_error_table,
-)
-from ._tasks import (
-    PASSAGE_CLEARANCE,
-    passage_clearances,
-    task_camera,
-    task_outline,
-)
-from ._tracker import (
-    Detection,
-    TrackerSettings,
-    TrackResult,
-    detect_markers,
-    track_frames,
-    track_video,
-    tracking_error,
-)
-from ._tracks import (
-    CHANNELS,
-    JOINTS,
-    TRACK_SCHEMA,
-    TRUTH_SCHEMA,
-    DemoArrays,
+from ertchd.demo._markers import DEFAULT_MARKER_RADIUS
+from ertchd.demo._mediapipe import track_video_mediapipe
+from ertchd.demo._mocap import mocap_tracks, truth_table
+from ertchd.demo._render import RenderSettings, render_frames
+from ertchd.demo._stage import DemoManifest, load_demonstrations, record_demonstrations, tracking_error_table
+from ertchd.demo._tasks import task_outline
+from ertchd.demo._tracker import TrackerSettings, detect_markers, track_frames, track_video, tracking_error
+from ertchd.demo._tracks import (
     DemoDataError,
-    GapReport,
     demo_arrays,
     read_tracks,
     read_truth,
     split_demos,
-    tracks_from_arrays,
-    truth_from_arrays,
-    validate_tracks,
-    validate_truth,
     write_tracks,
     write_truth,
 )
-from ._user import (
-    MIN_USER_DEMOS,
-    USER_CHANNEL,
-    UserDemo,
-    UserDemoError,
-    UserTaskDemos,
-    import_user_demonstrations,
-    scan_user_demonstrations,
-)
-from ._video import VideoSource, open_video, write_video
+from ertchd.demo._user import UserDemoError, import_user_demonstrations, scan_user_demonstrations
+from ertchd.demo._video import open_video, write_video
 
 __all__ = [
-    "MIN_USER_DEMOS",
-    "USER_CHANNEL",
-    "UserDemo",
-    "UserDemoError",
-    "UserTaskDemos",
-    "import_user_demonstrations",
-    "scan_user_demonstrations",
-    "CHANNELS",
     "DEFAULT_MARKER_RADIUS",
-    "JOINTS",
-    "MARKERS",
-    "MEDIAPIPE_LANDMARKS",
-    "MOCAP_NOISE_MAE",
-    "OPENPOSE_BODY25",
-    "PASSAGE_CLEARANCE",
-    "STAGE_CHANNELS",
     "TASK_FROM_IMAGE_AXES",
-    "TRACK_SCHEMA",
-    "TRUTH_SCHEMA",
-    "ArmDimensions",
-    "ArmMotion",
     "Camera",
-    "DemoArrays",
     "DemoDataError",
-    "DemoEntry",
     "DemoManifest",
-    "DemoRecord",
-    "Demonstrations",
-    "Detection",
-    "GapReport",
-    "MarkerSpec",
-    "Outline",
     "RenderSettings",
-    "TrackResult",
     "TrackerSettings",
-    "Trial",
-    "Via",
-    "VideoSource",
-    "best_swivel",
+    "UserDemoError",
     "demo_arrays",
-    "demo_id_for",
     "detect_markers",
-    "direction_from_pitch_yaw",
-    "elbow_position",
-    "frame_times",
-    "ground_truth_clearance",
-    "intrinsics",
+    "import_user_demonstrations",
     "load_demo",
     "load_demonstrations",
-    "look_at",
-    "make_background",
-    "make_motion",
-    "marker_pixels",
-    "min_jerk",
     "mocap_tracks",
-    "natural_shoulders",
-    "natural_upper_arm",
     "open_video",
-    "passage_clearances",
-    "pitch_yaw",
-    "pitch_yaw_from_direction",
     "read_mediapipe_csv",
     "read_mediapipe_json",
     "read_openpose_json",
@@ -175,26 +61,19 @@ __all__ = [
     "read_tracks",
     "read_truth",
     "record_demonstrations",
-    "render_demo_frames",
-    "render_frame",
     "render_frames",
     "sample_outline",
+    "scan_user_demonstrations",
     "side_camera",
     "simulate_trials",
     "split_demos",
-    "task_camera",
     "task_outline",
     "track_frames",
     "track_video",
     "track_video_mediapipe",
     "tracking_error",
     "tracking_error_table",
-    "tracks_from_arrays",
-    "truth_from_arrays",
     "truth_table",
-    "validate_tracks",
-    "validate_truth",
-    "write_demo",
     "write_tracks",
     "write_truth",
     "write_video",

@@ -19,7 +19,7 @@ Channels:
 
 * ``"mocap"`` — :func:`mocap_tracks` at 100 Hz (0.47 mm mean absolute noise).
 * ``"rgb"`` — the person rendered at 60 fps by the task's side camera
-  (:func:`ertchd.demo.task_camera`) with motion blur and noise, encoded as ``rgb.mp4``, decoded
+  (:func:`ertchd.demo._tasks.task_camera`) with motion blur and noise, encoded as ``rgb.mp4``, decoded
   again and tracked by the colour-marker tracker (:func:`track_video`): the tracks come from
   the real video file. Markers not found are gaps (NaN, confidence 0), counted in the
   manifest, never filled in. The body (torso, head, legs) follows the demonstrator's moving
@@ -497,7 +497,7 @@ def record_demonstrations(
         ``progress(done, total, demo_id, status)`` after each demo (status ``"written"`` or
         ``"skipped"``).
     camera : Camera, optional
-        The RGB camera; default :func:`ertchd.demo.task_camera` (640×480, 60 fps). Mocap demos
+        The RGB camera; default :func:`ertchd.demo._tasks.task_camera` (640×480, 60 fps). Mocap demos
         store its calibration too (the paper filmed and motion-captured at once).
     duration_range : tuple[float, float], optional
         Demo durations (s); default the task's ``TaskDef.demo_durations``.

@@ -32,7 +32,7 @@ How a careful person carries the held object through the scene's narrow passages
   (:func:`held_object_path_clearance`).
 * The hand rests at passage vias (``Via.stop``), so every segment between two of them is
   straight (rest-to-rest minimum jerk), as the robot's scripted path is.
-* Every via gets its own shoulder (:func:`ertchd.demo.natural_shoulders`: the person leans or
+* Every via gets its own shoulder (:func:`ertchd.demo._demonstrator.natural_shoulders`: the person leans or
   steps between shelf and desk), so the forearm meets the pitch/yaw that the person's wrist
   posture needs at the via exactly.
 
@@ -184,7 +184,7 @@ def held_object_path(task: str, trial: Trial) -> np.ndarray:
 
     ``task_frame(task).tcp_poses(trial.object_feature)``: the person's ground-truth arm, read
     with the person's own grasp (:meth:`ertchd.demo._demonstrator.Grasp.object_from_arm`).
-    :func:`ertchd.demo.ground_truth_clearance` instead reads the arm through the fixed mapping:
+    :func:`ertchd.demo._stage.ground_truth_clearance` instead reads the arm through the fixed mapping:
     the robot replaying the person's exact arm, off by the person's grasp offset and wrist
     posture.
 

@@ -8,9 +8,8 @@
 (2, 101, 6)
 """
 
-from ertchd.experience._branch import BranchChoice, jerk, path_cost, select_branches
+from ertchd.experience._branch import jerk, path_cost, select_branches
 from ertchd.experience._build import (
-    RRTCBuildReport,
     build_human_database,
     build_rrtc_database,
     fit_feature_dmp,
@@ -22,7 +21,6 @@ from ertchd.experience._build import (
 from ertchd.experience._database import (
     FORMAT_VERSION,
     METADATA_KEY,
-    SOURCES,
     ExperienceDatabase,
     ExperienceDatabaseError,
 )
@@ -30,7 +28,6 @@ from ertchd.experience._generate import (
     DEFAULT_GOAL_SPREAD,
     DEFAULT_START_SPREAD,
     ExperienceGenerationError,
-    GenerationResult,
     generate_experiences,
     pose_from_feature_in_frame,
 )
@@ -40,13 +37,9 @@ __all__ = [
     "DEFAULT_START_SPREAD",
     "FORMAT_VERSION",
     "METADATA_KEY",
-    "SOURCES",
-    "BranchChoice",
     "ExperienceDatabase",
     "ExperienceDatabaseError",
     "ExperienceGenerationError",
-    "GenerationResult",
-    "RRTCBuildReport",
     "build_human_database",
     "build_rrtc_database",
     "fit_feature_dmp",

@@ -16,33 +16,20 @@ All files are written atomically (temporary file in the same folder, then ``os.r
 Times in MCAP are integer nanoseconds; quaternions are xyzw everywhere.
 """
 
-from ertchd.record._blueprints import (
-    STAGES,
-    blueprint_for,
-    demonstrations_blueprint,
-    dmp_blueprint,
-    experiences_blueprint,
-    feature_blueprint,
-    planning_blueprint,
-    statistics_blueprint,
-)
-from ertchd.record._json import JSON_SCHEMAS, to_jsonable
+from ertchd.record._blueprints import STAGES, blueprint_for
+from ertchd.record._json import to_jsonable
 from ertchd.record._mcap import (
     JOINT_NAMES,
     McapRecorder,
-    TopicSummary,
     read_mcap_json,
     read_mcap_metadata,
     read_mcap_summary,
-    scene_update,
 )
 from ertchd.record._rerun import (
     FEATURE_COLUMNS,
-    StageRecording,
     finite_runs,
     log_dmp_rollouts,
     log_feature,
-    log_joint_scalars,
     log_statistics,
     log_tracks_3d,
     log_video_frames,
@@ -56,30 +43,47 @@ from ertchd.record._rerun_world import (
     log_scene,
     log_trees,
     typical_experience,
-    urdf_visuals,
 )
-from ertchd.record._verify import RerunToolError, convert_mcap, rerun_cli, rrd_entities, verify_rrd
-
-__all__ = [
-    "FEATURE_COLUMNS", "JOINT_NAMES", "JSON_SCHEMAS", "STAGES", "McapRecorder", "RerunToolError",
-    "StageRecording", "TopicSummary", "blueprint_for", "convert_mcap",
-    "demonstrations_blueprint", "dmp_blueprint", "experiences_blueprint", "feature_blueprint",
-    "finite_runs", "log_dmp_rollouts", "log_experiences", "log_feature", "log_joint_scalars",
-    "log_robot_path", "log_scene", "log_statistics", "log_tracks_3d", "log_trees", "log_video_frames",
-    "open_recording", "planning_blueprint", "read_mcap_json", "read_mcap_metadata", "read_mcap_summary",
-    "rerun_cli", "rrd_entities", "scene_update", "stage_app_id", "statistics_blueprint", "statistics_metrics",
-    "to_jsonable", "typical_experience", "urdf_visuals", "verify_rrd",
-]
-
-from ertchd.record._stages import (  # noqa: E402
+from ertchd.record._stages import (
     write_demonstration_recordings,
     write_experience_recordings,
     write_feature_recordings,
     write_plan_recording,
     write_statistics_recordings,
 )
+from ertchd.record._verify import RerunToolError, convert_mcap, rrd_entities, verify_rrd
 
-__all__ += [
-    "write_demonstration_recordings", "write_experience_recordings", "write_feature_recordings",
-    "write_plan_recording", "write_statistics_recordings",
+__all__ = [
+    "FEATURE_COLUMNS",
+    "JOINT_NAMES",
+    "STAGES",
+    "McapRecorder",
+    "RerunToolError",
+    "blueprint_for",
+    "convert_mcap",
+    "finite_runs",
+    "log_dmp_rollouts",
+    "log_experiences",
+    "log_feature",
+    "log_robot_path",
+    "log_scene",
+    "log_statistics",
+    "log_tracks_3d",
+    "log_trees",
+    "log_video_frames",
+    "open_recording",
+    "read_mcap_json",
+    "read_mcap_metadata",
+    "read_mcap_summary",
+    "rrd_entities",
+    "stage_app_id",
+    "statistics_metrics",
+    "to_jsonable",
+    "typical_experience",
+    "verify_rrd",
+    "write_demonstration_recordings",
+    "write_experience_recordings",
+    "write_feature_recordings",
+    "write_plan_recording",
+    "write_statistics_recordings",
 ]

@@ -12,7 +12,7 @@ Encodings
   decodes Foxglove schemas only in protobuf: the same schemas in JSON arrive as raw bytes.
 * Everything else (feature trajectories, DMP rollouts, experience summaries, trial rows,
   statistics) is JSON with a JSON Schema (schema encoding ``jsonschema``, message encoding
-  ``json``), see :data:`ertchd.record.JSON_SCHEMAS`.
+  ``json``), see :data:`ertchd.record._json.JSON_SCHEMAS`.
 
 Conventions: timestamps are integer **nanoseconds** (``log_time`` = ``publish_time`` = the
 Foxglove ``timestamp`` field); quaternions are **xyzw** (Foxglove, PyBullet and Rerun order);
@@ -425,7 +425,7 @@ class McapRecorder:
 
         ``obj`` may hold numpy arrays, numpy scalars, polars DataFrames, dataclasses and bytes
         (base64); NaN becomes ``null``. The JSON Schema is ``schema``, the built-in one of
-        :data:`ertchd.record.JSON_SCHEMAS`, or a permissive object schema.
+        :data:`ertchd.record._json.JSON_SCHEMAS`, or a permissive object schema.
         """
         t = _ns(t)
         payload = dumps(obj)

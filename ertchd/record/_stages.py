@@ -54,7 +54,7 @@ def write_demonstration_recordings(demo_folders: Sequence[Path], out_dir: Path,
                                    recording_id: str, max_video_demos: int = 1) -> tuple[Path, Path]:
     """The demonstrations: video with the tracked 2D skeleton, 3D tracks against ground truth.
 
-    ``demo_folders`` are folders written by :func:`ertchd.demo.write_demo`; the first
+    ``demo_folders`` are folders written by :func:`ertchd.demo._dataset.write_demo`; the first
     ``max_video_demos`` with a video contribute their frames (the rest only their tracks).
     """
     rrd, mcap = _paths(out_dir, "demonstrations")

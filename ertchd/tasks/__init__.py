@@ -16,7 +16,7 @@ place of a built-in task's scenes (:func:`load_scene_file`) live here too.
 """
 
 from ertchd.tasks._def import EXPERIMENT_GOAL_SPREAD, EXPERIMENT_START_SPREAD, TaskDef, Via, tcp_pose
-from ertchd.tasks._frame import GRASP_FROM_WRIST, TASK_FRAMES, TaskFrame, task_frame
+from ertchd.tasks._frame import TaskFrame, task_frame
 from ertchd.tasks._problems import (
     BENCHMARK_STREAM,
     CONDITIONS,
@@ -24,24 +24,18 @@ from ertchd.tasks._problems import (
     PROBLEM_FAMILY,
     RRTC_TRAINING_STREAM,
     PlanningProblem,
-    ProblemSet,
-    UnreachableError,
-    choose_start_goal,
     make_problem,
     problem_set,
     scripted_path,
-    valid_branches,
 )
 from ertchd.tasks._registry import TASK_NAMES, TASKS, build_scene, get_task
 from ertchd.tasks._report import build_problem_sets
 from ertchd.tasks._userscene import (
-    TARGETS_KEY,
     SceneCheckError,
     UserTarget,
     check_task_scene,
     load_scene_file,
     scene_digest,
-    scene_targets,
     scene_with_targets,
     task_from_scene,
 )
@@ -51,36 +45,28 @@ __all__ = [
     "CONDITIONS",
     "EXPERIMENT_GOAL_SPREAD",
     "EXPERIMENT_START_SPREAD",
-    "GRASP_FROM_WRIST",
     "HOME",
     "PROBLEM_FAMILY",
     "RRTC_TRAINING_STREAM",
-    "TARGETS_KEY",
     "TASKS",
-    "TASK_FRAMES",
     "TASK_NAMES",
     "PlanningProblem",
-    "ProblemSet",
     "SceneCheckError",
     "TaskDef",
     "TaskFrame",
-    "UnreachableError",
     "UserTarget",
     "Via",
     "build_problem_sets",
     "build_scene",
     "check_task_scene",
-    "choose_start_goal",
     "get_task",
     "load_scene_file",
     "make_problem",
     "problem_set",
     "scene_digest",
-    "scene_targets",
     "scene_with_targets",
     "scripted_path",
     "task_frame",
     "task_from_scene",
     "tcp_pose",
-    "valid_branches",
 ]

@@ -74,7 +74,7 @@ import numpy as np
 
 from ertchd.robot import direction_from_pitch_yaw, pose_from_position_pitch_yaw
 from ertchd.tasks._def import TaskDef, Via, tcp_pose
-from ertchd.tasks._registry import TASK_NAMES, get_task
+from ertchd.tasks._registry import get_task
 
 GRASP_FROM_WRIST = 0.08
 """Wrist → grasp point (the robot's TCP) along the forearm direction, m: the middle of the grasp
@@ -140,5 +140,3 @@ def task_frame(task: str | TaskDef) -> TaskFrame:
     return TaskFrame(tdef.name, float(tdef.pitch_offset),
                      task_def=tdef if tdef.scene is not None else None)
 
-
-TASK_FRAMES = {t: task_frame(t) for t in TASK_NAMES}

@@ -283,7 +283,7 @@ def check_task_scene(tdef: TaskDef) -> None:
     2. no shape blocks the J1 column (link1 touches the scene at every sampled J1 angle);
     3. the start and the goal pose each have a collision-free IK solution in the problems'
        family (:func:`pose_problem`), and a start/goal pair is found as for the benchmark's
-       problems (:func:`ertchd.tasks.choose_start_goal`).
+       problems (:func:`ertchd.tasks._problems.choose_start_goal`).
 
     The first failure ends the check with one line naming the shapes or the target, the
     pose, the reason and the fix.
