@@ -3,7 +3,7 @@
 A table with a box whose inside is a grid of separators — 9 cm high across x, 5 cm high
 along y where the fingers close; eight 6.5 cm slots leave 7.5 mm each side of the 5 cm
 object, which goes straight down 9 cm, held from above, between already placed objects.  The
-ERTC-RRTC simplified scene drops the ``box_contents``.  Frames: :mod:`ertchd.tasks`.
+ERTC-RRTC simplified scene drops the ``box_contents``.  Frames: :mod:`ertchd.tasks._def`.
 """
 
 from __future__ import annotations

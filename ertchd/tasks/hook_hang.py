@@ -3,7 +3,7 @@
 A wall with seven hooks (Ø 16 mm rods, 15 cm long, with a 4.5 cm vertical tip).  The robot
 holds a frame with a 36 × 75 mm hole on a handle; threading it over the tip leaves 10 mm
 laterally and 7–15 mm vertically.  The ERTC-RRTC simplified scene drops the ``hook_tip``
-cylinders.  Frames: :mod:`ertchd.tasks`.
+cylinders.  Frames: :mod:`ertchd.tasks._def`.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ A shelf (front edge x = 0.55 m) with a 3 cm lip; six 12 cm tall objects in the f
 holds the target at its place; it must lift it over the lip, tilt it toward itself and pull
 it out diagonally under the board above; the goal is 25 cm above the desk on its left.  The
 ERTC-RRTC simplified scene drops the ``lined_up`` objects.  Frames and tool conventions:
-:mod:`ertchd.tasks`.
+:mod:`ertchd.tasks._def`.
 """
 
 from __future__ import annotations
@@ -126,7 +126,6 @@ def shelf_outline(target: int, gap: float = OBJ_GAP) -> list[Via]:
         Via((0.30, 0.35, 0.60), 0.0, 0.9, attached=False),               # toward the desk
         Via((dx, dy, DESK_TOP + 0.25), 0.0, np.pi / 2, attached=False),  # above its centre
     ]
-
 
 
 TASK = TaskDef("shelf_pick", n_targets=6, time_limit=60.0, build=_shelf, outline=shelf_outline,
