@@ -29,7 +29,8 @@ from contextlib import closing
 
 import numpy as np
 
-from ertchd.world import TASK_NAMES, PathAuditor, World, problem_set, scripted_path
+from ertchd.tasks import TASK_NAMES, problem_set, scripted_path
+from ertchd.world import PathAuditor, World
 
 PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect", "OMPL-BKPIECE1")
 
@@ -83,7 +84,7 @@ def _planner(name: str, dbs, gmr):
 
 def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...],
         skip: frozenset[str] = frozenset()) -> dict[str, dict]:
-    from ertchd.bench._setup import planner_problem
+    from ertchd.world import planner_problem
 
     out: dict[str, dict] = {}
     t_start = time.perf_counter()
