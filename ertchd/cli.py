@@ -195,8 +195,8 @@ def run(
     is writing it.  Progress: bars in a terminal, a line at least every 30 s otherwise.
     Ctrl-C stops the run; finished trials are kept and --resume continues it.
     """
-    if verbose:
-        os.environ["PREFECT_LOGGING_LEVEL"] = "INFO"
+    if verbose:  # the stage lines that go to the Prefect API, on the console too
+        os.environ["PREFECT_LOGGING_HANDLERS_CONSOLE_LEVEL"] = "INFO"
         os.environ["DASK_LOGGING__DISTRIBUTED"] = "info"
     if store is not None:
         os.environ["ERTCHD_STORE"] = store
