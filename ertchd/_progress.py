@@ -25,9 +25,10 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import IO
+from typing import IO, Any
 
-__all__ = ["ProgressBoard", "finish_progress", "progress_board", "progress_listener", "report_progress"]
+__all__ = ["ProgressBoard", "finish_progress", "install_board", "progress_board", "progress_listener",
+           "report_progress"]
 
 PLAIN_INTERVAL = 30.0
 """Longest silence (s) of a board outside a terminal while work is open."""
@@ -203,6 +204,18 @@ def progress_board(stream: IO[str] | None = None, terminal: bool | None = None,
             yield board
     finally:
         _BOARD = previous
+
+
+def install_board(board: Any) -> None:
+    """Make ``board`` this process's board for the rest of its life.
+
+    For a worker process whose reports belong on its parent's board: ``board`` is anything
+    with :class:`ProgressBoard`'s ``update(key, done, total, description)`` and
+    ``finish(key)``, e.g. an object that sends them to the parent, which replays them with
+    :func:`report_progress` and :func:`finish_progress`.
+    """
+    global _BOARD
+    _BOARD = board
 
 
 @contextmanager

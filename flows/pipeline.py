@@ -17,11 +17,16 @@ chunks are stored as Parquet parts and skipped by the next run.
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import datetime as _dt
+import functools
 import hashlib
 import json
 import os
+import re
+import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -36,6 +41,7 @@ from prefect.artifacts import (
 )
 from prefect.cache_policies import NO_CACHE
 from prefect.futures import as_completed
+from prefect.task_runners import ThreadPoolTaskRunner
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from ertchd._progress import finish_progress, progress_listener, report_progress
@@ -80,25 +86,52 @@ _SOURCES: dict[str, str] = {}
 """Stage -> digest of its task's source, taken when the task is defined (cache and store key)."""
 
 
+def _logged(fn: Callable[..., FileRef]) -> Callable[..., FileRef]:
+    """Wrap a stage: a "started" and a "done in" line (with the output folder) in its task run's
+    log, which Prefect sends to the API at INFO (the Logs tab of the flow run)."""
+
+    @functools.wraps(fn)
+    def stage(*args: Any, **kwargs: Any) -> FileRef:
+        from prefect.runtime import task_run
+
+        log = get_run_logger()
+        log.info("%s started", task_run.name)
+        t0 = time.perf_counter()
+        ref = fn(*args, **kwargs)
+        log.info("%s done in %.1f s; output %s", task_run.name, time.perf_counter() - t0, ref.path)
+        return ref
+
+    return stage
+
+
 def _stage_task(name: str, **kwargs: Any) -> Callable:
     """A cached stage task: its cache key is :class:`~flows._cache.StageCachePolicy`'s, and it
-    runs as :func:`~flows._store.locked_stage` (one writer per store entry)."""
+    runs as :func:`~flows._store.locked_stage` (one writer per store entry), logging its start
+    and end."""
     root = store_root() / "prefect"
 
     def decorate(fn: Callable[..., FileRef]) -> Any:
         _SOURCES[name] = source_digest(fn)
         policy = StageCachePolicy(source=_SOURCES[name]).configure(key_storage=root / "keys")
         # Path objects, not strings: Prefect reads a string as the slug of a saved storage block.
-        return task(locked_stage(fn, log=lambda: get_run_logger().info), name=name, cache_policy=policy,
-                    result_storage=root / "results", persist_result=True, **kwargs)
+        return task(_logged(locked_stage(fn, log=lambda: get_run_logger().info)), name=name,
+                    cache_policy=policy, result_storage=root / "results", persist_result=True, **kwargs)
 
     return decorate
 
 
+def artifact_key(text: str) -> str:
+    """A Prefect artifact key from any label: lowercase letters, digits and dashes only
+    (``"demonstrations shelf_pick/rgb"`` -> ``"demonstrations-shelf-pick-rgb"``)."""
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+
+
 @contextmanager
 def _progress_artifact(key: str, what: str) -> Iterator[None]:
-    """A Prefect progress artifact that follows the library's reports under ``key``."""
-    art = create_progress_artifact(0.0, description=f"{key.split(' ', 1)[-1]} {what}")
+    """A Prefect progress artifact (artifact key ``progress-<key>``) that follows the library's
+    reports under ``key``."""
+    art = create_progress_artifact(0.0, key=artifact_key(f"progress {key}"),
+                                   description=f"{key.split(' ', 1)[-1]} {what}")
 
     def follow(k: str, done: int, total: int) -> None:
         if k == key:
@@ -212,6 +245,53 @@ def rrtc_experiences(task_name: str, n: int, seed: int, time_limit: float, budge
     return FileRef.of(publish_dir(out, final))
 
 
+SPECS_FIELDS = ("task", "condition", "planner", "problem_id", "problem_index", "repeat", "seed", "time_limit")
+"""The columns of a trial-spec file (the fields of :class:`ertchd.bench.TrialSpec`)."""
+
+
+def write_specs(specs: list, root: Path) -> FileRef:
+    """Store the trial specs as one Parquet file named by its content, ``<root>/<sha256>.parquet``.
+
+    The trials subflow and its chunks take this reference instead of the list: the paper
+    profile's ~32k specs would be megabytes of flow-run parameters, past what the Prefect API
+    accepts.  Writing the same specs again finds the file in place.
+    """
+    import polars as pl
+
+    root.mkdir(parents=True, exist_ok=True)
+    frame = pl.DataFrame({f: [getattr(s, f) for s in specs] for f in SPECS_FIELDS},
+                         schema={"task": pl.String, "condition": pl.String, "planner": pl.String,
+                                 "problem_id": pl.String, "problem_index": pl.Int64, "repeat": pl.Int64,
+                                 "seed": pl.Int64, "time_limit": pl.Float64})
+    tmp = root / f".specs.{os.getpid()}-{time.monotonic_ns()}.tmp"
+    frame.write_parquet(tmp, statistics=False)
+    digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
+    final = root / f"{digest[:16]}.parquet"
+    os.replace(tmp, final)
+    return FileRef.of(final)
+
+
+def read_specs(ref: FileRef, rows: list[int] | None = None) -> list:
+    """The trial specs stored by :func:`write_specs` (only ``rows``, if given, in that order).
+
+    Raises
+    ------
+    ValueError
+        The file is missing or no longer has the content it was stored with.
+    """
+    import polars as pl
+
+    from ertchd.bench import TrialSpec
+
+    if not ref.ok():
+        raise ValueError(f"trial specs {ref.path} are missing or changed since they were written; "
+                         "rerun the pipeline to write them again")
+    frame = pl.read_parquet(ref.path)
+    if rows is not None:
+        frame = frame[rows]
+    return [TrialSpec(**row) for row in frame.iter_rows(named=True)]
+
+
 def _chunk_run_name(parameters: dict[str, Any]) -> str:
     """``trial-chunk[box_place/condition1: 5 trials]`` (the cells of the chunk's trials)."""
     chunk = parameters.get("chunk") or []
@@ -223,7 +303,9 @@ def _chunk_run_name(parameters: dict[str, Any]) -> str:
       persist_result=False)
 def trial_chunk(chunk: list, context: Any, folder: str) -> int:
     """Run one chunk of trials and store it as one Parquet part (no Prefect cache: the result
-    store is the resume mechanism)."""
+    store is the resume mechanism).  A task's parameters stay in the process that runs it
+    (the API records only where they came from), so a chunk's ``chunk_size`` specs are passed
+    as they are."""
     from ertchd.bench import ChunkJob, TrialExecutor
 
     with chunk_folder(folder) as where:  # an object store: written here, uploaded as one object
@@ -231,25 +313,40 @@ def trial_chunk(chunk: list, context: Any, folder: str) -> int:
 
 
 @flow(name="ertchd-trials")
-def trials(specs: list, context: Any, folder: str, chunk_size: int) -> int:
-    """Every trial of ``specs`` not yet stored in ``folder``, in chunks on the task runner."""
+def trials(specs: FileRef, context: Any, folder: str, chunk_size: int) -> int:
+    """Every trial of the spec file ``specs`` (:func:`write_specs`) not yet stored in
+    ``folder``, in chunks on the task runner.  The flow run's parameters (which the API
+    stores) hold the reference, not the list; each chunk gets its own slice."""
     from ertchd.bench import chunks
 
+    everything = read_specs(specs)
     done = done_trial_keys(folder)
-    todo = [s for s in specs if s.key not in done]
-    progress = create_progress_artifact(100.0 * (len(specs) - len(todo)) / max(len(specs), 1),
+    todo = [s for s in everything if s.key not in done]
+    total = len(everything)
+    progress = create_progress_artifact(100.0 * (total - len(todo)) / max(total, 1), key="progress-trials",
                                         description="planning trials done")
-    futures = trial_chunk.map(chunks(todo, chunk_size), context=unmapped(context), folder=unmapped(folder))
-    finished = len(specs) - len(todo)
-    report_progress("trials", finished, len(specs), "planning trials")
+    parts = chunks(todo, chunk_size)
+    get_run_logger().info("%d trials in %d chunks (%d stored by earlier runs)", len(todo), len(parts),
+                          total - len(todo))
+    futures = trial_chunk.map(parts, context=unmapped(context), folder=unmapped(folder))
+    finished = total - len(todo)
+    report_progress("trials", finished, total, "planning trials")
     for fut in as_completed(list(futures)):
         finished += fut.result()
-        update_progress_artifact(progress, 100.0 * finished / max(len(specs), 1))
-        report_progress("trials", finished, len(specs), "planning trials")
+        update_progress_artifact(progress, 100.0 * finished / max(total, 1))
+        report_progress("trials", finished, total, "planning trials")
     return len(todo)
 
 
-@_stage_task("report")
+def _report_run_name(parameters: dict[str, Any]) -> str:
+    """``report[quick: 60 trials]`` (the profile's name, given as a dict or a name)."""
+    meta = parameters.get("meta") or {}
+    profile = meta.get("profile")
+    name = profile.get("name", "?") if isinstance(profile, dict) else profile
+    return f"report[{name}: {meta.get('trials', '?')} trials]"
+
+
+@_stage_task("report", task_run_name=_report_run_name)
 def report(trials_ref: FileRef, meta: dict, code: str) -> FileRef:
     """Statistics, Fig. 8, the markdown report, Planner Arena database, statistics recording."""
     from ertchd.bench import ResultStore, summary, write_report
@@ -263,7 +360,11 @@ def report(trials_ref: FileRef, meta: dict, code: str) -> FileRef:
     return FileRef.of(publish_dir(out, final))
 
 
-@_stage_task("plans")
+def _plans_run_name(parameters: dict[str, Any]) -> str:
+    return f"plans[{', '.join(parameters.get('tasks') or [])}]"
+
+
+@_stage_task("plans", task_run_name=_plans_run_name)
 def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> FileRef:
     """One ERTC-HD plan per task on its first nominal problem, recorded in its scene."""
     from ertchd.bench import TrialExecutor
@@ -289,20 +390,153 @@ def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> Fil
 
 
 # ----------------------------------------------------------------------------------- helpers
-def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, **kwargs: Any) -> FileRef:
+def _has_cache_record(stage: Any, parameters: dict[str, Any]) -> bool:
+    """True when Prefect holds a cache record for this call of a stage task (its
+    :class:`~flows._cache.StageCachePolicy` key is in the key storage).  False for a forced
+    recompute (``refresh_cache``) and for any other task."""
+    policy = getattr(stage, "cache_policy", None)
+    if getattr(stage, "refresh_cache", False) or not isinstance(policy, StageCachePolicy) \
+            or not isinstance(policy.key_storage, Path):
+        return False
+    return (policy.key_storage / policy.compute_key(None, parameters, {})).is_file()
+
+
+def _run_task(stage: Any, args: tuple, kwargs: dict[str, Any], runner: Any,
+              upstream: dict[str, Any] | None) -> Any:
+    """Run a task to its final state: in this thread (``runner`` None, or a cache hit) or on
+    ``runner`` (a started Prefect task runner; what ``Task.submit`` does, with the upstream
+    task runs named so that the UI draws the stage graph).  Returns the state, or the future
+    when it ran on ``runner``."""
+    from prefect.client.schemas.objects import TaskRunResult
+    from prefect.utilities.callables import get_call_parameters
+
+    if runner is None or _has_cache_record(stage, get_call_parameters(stage.fn, args, kwargs)):
+        # A cache hit costs a few API calls: in this thread, no process to start for it.
+        return stage(*args, return_state=True, **kwargs)
+    deps = {name: {TaskRunResult(id=run_id)} for name, run_id in (upstream or {}).items() if run_id}
+    fut = runner.submit(stage, get_call_parameters(stage.fn, args, kwargs), dependencies=deps or None)
+    fut.wait()
+    return fut
+
+
+def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, runner: Any = None,
+              upstream: dict[str, Any] | None = None, ids: dict[str, Any] | None = None,
+              **kwargs: Any) -> FileRef:
     """Run a cached stage; if its cached output is missing or corrupt, recompute it.
 
     ``states[label]`` records how the stage ended: "Cached", "Completed", or "Recomputed"
-    (a cache hit whose files failed their hash check).
+    (a cache hit whose files failed their hash check).  With ``runner`` (a started task
+    runner, e.g. the run's process pool) the stage runs there and this thread waits for it;
+    ``upstream`` maps the stage's parameters to the task-run ids they came from (the edges
+    of the flow run's graph), and ``ids[label]`` receives this stage's task-run id.
     """
-    state = stage(*args, return_state=True, **kwargs)
+    done = _run_task(stage, args, kwargs, runner, upstream)
+    state = getattr(done, "state", done)
     ref = state.result()
     states[label] = state.name
     if not ref.ok():
         get_run_logger().warning("cached output of %s is missing or corrupt; recomputing", label)
-        ref = stage.with_options(refresh_cache=True)(*args, **kwargs)
+        done = _run_task(stage.with_options(refresh_cache=True), args, kwargs, runner, upstream)
+        state = getattr(done, "state", done)
+        ref = state.result()
         states[label] = "Recomputed"
+    if ids is not None:
+        ids[label] = getattr(done, "task_run_id", None) or state.state_details.task_run_id
     return ref
+
+
+class _ProgressToParent:
+    """The progress board of a stage process: every report goes to the flow's process, whose
+    board shows it (:func:`_replay_progress`)."""
+
+    def __init__(self, queue: Any) -> None:
+        self.queue = queue
+
+    def update(self, key: str, done: int, total: int, description: str | None = None) -> None:
+        self.queue.put(("update", key, done, total, description))
+
+    def finish(self, key: str) -> None:
+        self.queue.put(("finish", key, 0, 0, None))
+
+
+STAGE_PROCESS_SETUP: tuple[Callable[[], None], ...] = ()
+"""Picklable callables each stage process runs when it starts, after its progress is routed
+to the parent (instrumentation: the tests count library calls in the stage processes)."""
+
+
+def _stage_process_init(queue: Any, setup: tuple[Callable[[], None], ...] = ()) -> None:
+    """Initializer of a stage process: its progress reports go to the parent's board."""
+    from ertchd._progress import install_board
+
+    install_board(_ProgressToParent(queue))
+    for fn in setup:
+        fn()
+
+
+def _replay_progress(queue: Any) -> None:
+    """Show the stage processes' reports on this process's board until ``None`` arrives."""
+    while (item := queue.get()) is not None:
+        kind, key, done, total, description = item
+        if kind == "update":
+            report_progress(key, done, total, description)
+        else:
+            finish_progress(key)
+
+
+@contextmanager
+def _stage_pool(workers: int) -> Iterator[Any]:
+    """The run's pool of ``workers`` stage processes (Prefect's ``ProcessPoolTaskRunner``).
+
+    Processes, not threads: the stages are CPU-bound in Python and in PyBullet, whose calls
+    hold the GIL, so threads would take turns on one core.  The processes report to this
+    run's Prefect API (``PREFECT_API_URL`` of a temporary server is set for them: otherwise
+    each would start a server of its own) and their progress reports come back to this
+    process's board.
+    """
+    import multiprocessing
+
+    from prefect.context import get_run_context
+    from prefect.task_runners import ProcessPoolTaskRunner
+
+    with _API_URL_GUARD:  # runs of one process (tests, threads) share the variable
+        if _API_URL_USERS[0] == 0 and "PREFECT_API_URL" not in os.environ:
+            os.environ["PREFECT_API_URL"] = str(get_run_context().client.api_url)
+            _API_URL_USERS[1] = True
+        _API_URL_USERS[0] += 1
+    queue = multiprocessing.get_context("spawn").Queue()
+    replay = threading.Thread(target=_replay_progress, args=(queue,), name="ertchd-stage-progress",
+                              daemon=True)
+    replay.start()
+    try:
+        with ProcessPoolTaskRunner(max_workers=workers, initializer=_stage_process_init,
+                                   initargs=(queue, STAGE_PROCESS_SETUP)) as runner:
+            yield runner
+    finally:
+        queue.put(None)
+        replay.join(timeout=5)
+        with _API_URL_GUARD:
+            _API_URL_USERS[0] -= 1
+            if _API_URL_USERS[0] == 0 and _API_URL_USERS[1]:
+                os.environ.pop("PREFECT_API_URL", None)
+                _API_URL_USERS[1] = False
+
+
+_API_URL_GUARD = threading.Lock()
+_API_URL_USERS: list = [0, False]
+"""Open stage pools of this process, and whether they set ``PREFECT_API_URL``."""
+
+
+def _in_parallel(jobs: list[Callable[[], Any]]) -> list[Any]:
+    """Run ``jobs`` in threads of this flow run (each in a copy of its context, so Prefect
+    knows the flow run they belong to); the results in order, the first failure raised."""
+    import contextvars
+    from concurrent.futures import ThreadPoolExecutor
+
+    if not jobs:
+        return []
+    with ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="ertchd-chain") as pool:
+        futures = [pool.submit(contextvars.copy_context().run, job) for job in jobs]
+        return [f.result() for f in futures]
 
 
 @contextmanager
@@ -349,7 +583,8 @@ UNTIL = ("experiences", "report")
 """Where a run may stop: after the experience databases, or at the end (trials, report, plans)."""
 
 
-@flow(name="ertchd-pipeline", log_prints=True)
+@flow(name="ertchd-pipeline", log_prints=True, persist_result=True, result_serializer="json",
+      result_storage=store_root() / "prefect" / "flow-results")
 def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | None = None,
              dask_address: str | None = None, workers: int = 2, demos: str | None = None,
              tracker: str = "marker", until: str = "report",
@@ -440,38 +675,76 @@ def _scan_demos(demos: str | None, tasks: Any, tracker: str) -> dict[str, Any] |
             for t, d in found.items()}
 
 
-def _human_stages(prof: Any, seed: int, code: str, channels: list[str], user: dict[str, Any] | None,
-                  refs: dict[str, FileRef], states: dict[str, str],
-                  scenes: dict[str, str]) -> tuple[dict[str, str], dict[str, str]]:
-    """Demonstrations → feature → experiences per task and channel; database and model paths
-    per ``task/channel``.  A user's demonstrations are one channel ("user") standing in for both."""
-    human, gmr = {}, {}
-    for t in prof.tasks:
-        per_channel: dict[str, FileRef] = {}
-        for ch in (["user"] if user else channels):
+def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: dict[str, Any] | None,
+                  scenes: dict[str, str], rrtc: bool) -> list[tuple[str, Callable[..., Any]]]:
+    """The independent chains of stages, each a function of (runner, ids) that runs its stages
+    one after another and returns ``(refs, states)``: demonstrations → feature → experiences per
+    task and channel (a user's demonstrations are one channel, "user", standing in for both),
+    and with ``rrtc`` ERTC-RRTC's database per task."""
+
+    def human_chain(t: str, ch: str) -> Callable[..., Any]:
+        def run(runner: Any, ids: dict[str, Any]) -> tuple[dict[str, FileRef], dict[str, str]]:
+            states: dict[str, str] = {}
+            dl, fl, el = f"demonstrations/{t}-{ch}", f"feature/{t}-{ch}", f"experiences/{t}-{ch}"
             if user:
-                d = run_stage(states, f"demonstrations/{t}-user", user_demonstrations, t, user[t]["source"],
-                              user[t]["tracker"], user[t]["fingerprint"], code)
+                d = run_stage(states, dl, user_demonstrations, t, user[t]["source"], user[t]["tracker"],
+                              user[t]["fingerprint"], code, runner=runner, ids=ids)
             else:
-                d = run_stage(states, f"demonstrations/{t}-{ch}", demonstrations, t, ch,
-                              prof.trials_per_target, seed, code)
-            f = run_stage(states, f"feature/{t}-{ch}", feature, t, ch, d, code, scenes.get(t))
-            e = run_stage(states, f"experiences/{t}-{ch}", experiences, t, ch, f, prof.experiences, seed,
-                          code, scenes.get(t))
-            refs[f"demonstrations/{t}-{ch}"], refs[f"feature/{t}-{ch}"] = d, f
-            refs[f"experiences/{t}-{ch}"] = e
-            per_channel[ch] = e
-        for ch in channels:
-            e = per_channel["user" if user else ch]
-            # Where the trials' workers find them (the object store's copy for one).
-            human[f"{t}/{ch}"] = shared_location(Path(e.path) / "database.parquet")
-            gmr[f"{t}/{ch}"] = shared_location(Path(e.path) / "gmr.npz")
-    return human, gmr
+                d = run_stage(states, dl, demonstrations, t, ch, prof.trials_per_target, seed, code,
+                              runner=runner, ids=ids)
+            f = run_stage(states, fl, feature, t, ch, d, code, scenes.get(t), runner=runner, ids=ids,
+                          upstream={"demos": ids.get(dl)})
+            e = run_stage(states, el, experiences, t, ch, f, prof.experiences, seed, code, scenes.get(t),
+                          runner=runner, ids=ids, upstream={"feature_ref": ids.get(fl)})
+            return {dl: d, fl: f, el: e}, states
+
+        return run
+
+    def rrtc_chain(t: str) -> Callable[..., Any]:
+        def run(runner: Any, ids: dict[str, Any]) -> tuple[dict[str, FileRef], dict[str, str]]:
+            states: dict[str, str] = {}
+            label = f"rrtc-experiences/{t}"
+            r = run_stage(states, label, rrtc_experiences, t, prof.rrtc_experiences, seed,
+                          prof.rrtc_time_limit, prof.rrtc_budget, code, scenes.get(t), runner=runner, ids=ids)
+            return {label: r}, states
+
+        return run
+
+    chains = [(f"{t}/{ch}", human_chain(t, ch)) for t in prof.tasks
+              for ch in (["user"] if user else channels)]
+    if rrtc:
+        chains += [(f"rrtc/{t}", rrtc_chain(t)) for t in prof.tasks]
+    return chains
+
+
+def _long_first(name: str) -> bool:
+    """False (sorts first) for the chains that take longest: the RGB demonstrations (frames
+    rendered and tracked) and the RRT-Connect builds."""
+    return not (name.endswith("/rgb") or name.startswith("rrtc/"))
+
+
+def _run_chains(chains: list[tuple[str, Callable[..., Any]]], runner: Any, refs: dict[str, FileRef],
+                states: dict[str, str]) -> None:
+    """Run the chains side by side on ``runner``, the long ones submitted first (the pool
+    takes stages in the order they come); refs and states in the chains' order."""
+    ids: dict[str, Any] = {}
+    order = sorted(range(len(chains)), key=lambda i: _long_first(chains[i][0]))
+    results = _in_parallel([functools.partial(chains[i][1], runner, ids) for i in order])
+    for _, (r, st) in sorted(zip(order, results, strict=True)):
+        refs.update(r)
+        states.update(st)
 
 
 def _pipeline_body(prof: Any, seed: int, run_dir: Path, dask_address: str | None,
                    workers: int, user: dict[str, Any] | None = None, until: str = "report",
                    scenes: dict[str, str] | None = None) -> dict[str, Any]:
+    with _stage_pool(workers) as runner:
+        return _stages_and_trials(prof, seed, run_dir, dask_address, workers, runner, user, until, scenes)
+
+
+def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | None, workers: int,
+                       runner: Any, user: dict[str, Any] | None, until: str,
+                       scenes: dict[str, str] | None) -> dict[str, Any]:
     from ertchd.bench import CHANNEL_OF_CONDITION, TrialContext, problem_ids, trial_specs
 
     code = library_digest()
@@ -479,56 +752,126 @@ def _pipeline_body(prof: Any, seed: int, run_dir: Path, dask_address: str | None
     refs: dict[str, FileRef] = {}
     states: dict[str, str] = {}
     scenes = scenes or {}
-    human, gmr = _human_stages(prof, seed, code, channels, user, refs, states, scenes)
+    log = get_run_logger()
+    t0 = time.perf_counter()
+    chains = _stage_chains(prof, seed, code, channels, user, scenes,
+                           rrtc=until != "experiences" and "ERTC-RRTC" in prof.planners)
+    log.info("stages: %d chains on %d processes", len(chains), workers)
+    _run_chains(chains, runner, refs, states)
+    log.info("stages done in %.1f s", time.perf_counter() - t0)
+    human, gmr, rrtc = {}, {}, {}
+    for t in prof.tasks:
+        for ch in channels:
+            e = refs[f"experiences/{t}-{'user' if user else ch}"]
+            # Where the trials' workers find them (the object store's copy for one).
+            human[f"{t}/{ch}"] = shared_location(Path(e.path) / "database.parquet")
+            gmr[f"{t}/{ch}"] = shared_location(Path(e.path) / "gmr.npz")
+        r = refs.get(f"rrtc-experiences/{t}")
+        if r is not None and (Path(r.path) / "database.parquet").exists():  # none if the budget ran out
+            rrtc[t] = shared_location(Path(r.path) / "database.parquet")
     if until == "experiences":
         publish_run(run_dir, refs, states)
-        print(f"stopped after the experiences (--until experiences); outputs in {run_dir}")
-        return {"run_dir": str(run_dir), "report": None, "stages": states}
-    rrtc = {}
-    if "ERTC-RRTC" in prof.planners:
-        for t in prof.tasks:
-            r = run_stage(states, f"rrtc-experiences/{t}", rrtc_experiences, t, prof.rrtc_experiences,
-                          seed, prof.rrtc_time_limit, prof.rrtc_budget, code, scenes.get(t))
-            refs[f"rrtc-experiences/{t}"] = r
-            if (Path(r.path) / "database.parquet").exists():  # none if the budget ran out first
-                rrtc[t] = shared_location(Path(r.path) / "database.parquet")
+        result = {"run_dir": str(run_dir), "report": None, "stages": states}
+        _run_artifact(result)
+        log.info("stopped after the experiences (--until experiences); outputs in %s", run_dir)
+        return result
     context = TrialContext(human_databases=human, rrtc_databases=rrtc, gmr_models=gmr, problem_seed=seed,
                            ertc_radius=prof.ertc_radius, ertc_min_frac=prof.ertc_min_frac,
                            ertc_max_frac=prof.ertc_max_frac, scenes=scenes)
     specs = trial_specs(prof, problem_ids(prof, seed, scenes), seed=seed)
+    specs_ref = write_specs(specs, store_root() / "trial-specs")
     local = store_root() / "trials" / stage_key("trials", profile=prof.to_dict(),
                                                 context=dataclasses.asdict(context), seed=seed)
     folder = shared_location(local)  # where the workers write: the folder, or an object store URL
+    t0 = time.perf_counter()
     # One run at a time writes a trial folder; a second one waits and then finds the trials done.
-    with EntryLock(local, log=get_run_logger().info), _workers_share_this_api(dask_address):
-        ran = trials.with_options(task_runner=_task_runner(dask_address, workers))(
-            specs, context, folder, prof.chunk_size)
+    with EntryLock(local, log=log.info), _workers_share_this_api(dask_address):
+        stored = done_trial_keys(folder)
+        todo = sum(s.key not in stored for s in specs)
+        log.info("trials: %d of %d to run%s", todo, len(specs),
+                 f" on {dask_address or f'{workers} local Dask workers'}" if todo else "")
+        # Nothing to run: no Dask cluster to start (seconds) for it.
+        task_runner = _task_runner(dask_address, workers) if todo else ThreadPoolTaskRunner(max_workers=1)
+        ran = trials.with_options(task_runner=task_runner)(specs_ref, context, folder, prof.chunk_size)
         trials_ref = FileRef.of(read_trials(folder, local))
+    log.info("trials done in %.1f s", time.perf_counter() - t0)
     meta = {"profile": prof.to_dict(), "seed": seed, "code": code, "trials": len(specs)}
     if user:
         meta["demonstrations"] = {t: u["fingerprint"] for t, u in user.items()}
     if scenes:
         meta["scenes"] = {t: hashlib.sha256(text.encode()).hexdigest() for t, text in scenes.items()}
     states["trials"] = f"{ran} run"
-    rep = run_stage(states, "report", report, trials_ref, meta, code)
-    plans = run_stage(states, "plans", plan_recordings, list(prof.tasks), context, seed, code)
+    rep, plans = _in_parallel([
+        functools.partial(run_stage, states, "report", report, trials_ref, meta, code, runner=runner),
+        functools.partial(run_stage, states, "plans", plan_recordings, list(prof.tasks), context, seed, code,
+                          runner=runner)])
     refs["trials"], refs["report"], refs["plans"] = trials_ref, rep, plans
     publish_run(run_dir, refs, states)
+    result = {"run_dir": str(run_dir), "report": str(run_dir / "report" / "report.md"), "stages": states}
     _artifacts(run_dir)
-    print(f"{len(specs)} trials ({ran} run now, {len(specs) - ran} from earlier runs); outputs in {run_dir}")
-    return {"run_dir": str(run_dir), "report": str(run_dir / "report" / "report.md"), "stages": states}
+    _run_artifact(result)
+    get_run_logger().info("%d trials (%d run now, %d from earlier runs); outputs in %s", len(specs), ran,
+                          len(specs) - ran, run_dir)
+    return result
+
+
+def _percent(x: float | None) -> str:
+    return "–" if x is None else f"{100.0 * x:.0f} %"
+
+
+def _seconds(x: float | None) -> str:
+    return "–" if x is None else f"{x:.2f} s"
+
+
+def _embed_images(markdown: str, folder: Path) -> str:
+    """Markdown with each relative image link (``![Fig. 8](fig8.png)``) replaced by the image
+    inline as a ``data:`` URI: the Prefect UI has no access to the run folder, so a relative
+    link is a broken image there.  An image that is missing is left out with a note."""
+
+    def inline(match: re.Match) -> str:
+        alt, target = match.group(1), match.group(2)
+        if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # already a URL (http:, data:, ...)
+            return match.group(0)
+        path = folder / target
+        if not path.is_file():
+            return f"*({alt}: {target} is missing)*"
+        mime = {".png": "image/png", ".svg": "image/svg+xml", ".jpg": "image/jpeg"}.get(path.suffix.lower(),
+                                                                                      "application/octet-stream")
+        return f"![{alt}](data:{mime};base64,{base64.b64encode(path.read_bytes()).decode()})"
+
+    return re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", inline, markdown)
 
 
 def _artifacts(run_dir: Path) -> None:
+    """The summary table (success in per cent, times in seconds) and the report with Fig. 8
+    inline, as keyed artifacts of the flow run."""
     import polars as pl
 
     summ = run_dir / "report" / "summary.csv"
     if summ.exists():
         table = pl.read_csv(summ)
-        cols = [c for c in ("task", "condition", "planner", "n", "success_rate", "mean_time_all",
-                            "sd_time_all", "median_time") if c in table.columns]
-        create_table_artifact(table.select(cols).to_dicts(), key="ertchd-summary",
-                              description="success rate and time per task × condition × planner")
+        rows = []
+        for r in table.to_dicts():
+            ci = (f" [{_percent(r.get('success_ci_lo'))}, {_percent(r.get('success_ci_hi'))}]"
+                  if r.get("success_ci_lo") is not None else "")
+            rows.append({"task": r["task"], "condition": r["condition"], "planner": r["planner"], "n": r["n"],
+                         "success": _percent(r.get("success_rate")) + ci,
+                         "mean time (all runs)": _seconds(r.get("mean_time_all")),
+                         "sd": _seconds(r.get("sd_time_all")), "median": _seconds(r.get("median_time_all"))})
+        create_table_artifact(rows, key="ertchd-summary",
+                              description="success rate (95 % CI) and planning time per task × condition × "
+                                          "planner; failures count at the time limit")
     md = run_dir / "report" / "report.md"
     if md.exists():
-        create_markdown_artifact(md.read_text(), key="ertchd-report", description="benchmark report")
+        create_markdown_artifact(_embed_images(md.read_text(), md.parent), key="ertchd-report",
+                                 description="benchmark report with Fig. 8")
+
+
+def _run_artifact(result: dict[str, Any]) -> None:
+    """Where the run's outputs are and how each stage ended, as the artifact ``ertchd-run``."""
+    lines = ["# ertchd run", "", f"- **run folder**: `{result['run_dir']}`"]
+    if result.get("report"):
+        lines.append(f"- **report**: `{result['report']}`")
+    lines += ["- **check**: `ertchd verify " + result["run_dir"] + "`", "", "| stage | ended |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in result["stages"].items()]
+    create_markdown_artifact("\n".join(lines), key="ertchd-run", description="run folder, report and stages")

@@ -30,36 +30,19 @@ stages and flows look them up: ``ertchd.stages`` imports its two at the top)."""
 @pytest.fixture(scope="module")
 def smoke_runs(prefect_home, tmp_path_factory):
     """Two runs started together on one store (threads of this process, so the work folders must
-    be per run, not per PID), then a third after one stage output's recording was damaged."""
-    import importlib
+    be per run, not per PID), then a third after one stage output's recording was damaged.
+    The library calls that do a stage's work are counted in the stage processes."""
+    import functools
 
-    import flows._store as store
+    import stage_probes
+
+    import flows.pipeline
     from flows.pipeline import pipeline
 
     folder = tmp_path_factory.mktemp("runs")
     profile = folder / "smoke.json"
     profile.write_text(json.dumps(SMOKE_PROFILE))
-    calls: dict[str, int] = {}
-    guard = threading.Lock()
-    meet = threading.Barrier(2, timeout=600)
-    met: set[int] = set()
-    real_acquire = store.EntryLock.acquire
-
-    def acquire(self, *args, **kwargs):  # both runs' first claim is the same entry: take it together
-        with guard:
-            first = threading.get_ident() not in met
-            met.add(threading.get_ident())
-        if first:
-            meet.wait()
-        return real_acquire(self, *args, **kwargs)
-
-    def counted(name, real):
-        def call(*args, **kwargs):
-            with guard:
-                calls[name] = calls.get(name, 0) + 1
-            return real(*args, **kwargs)
-        return call
-
+    calls_log = folder / "calls.log"
     results: dict[str, object] = {}
 
     def run(label):
@@ -69,11 +52,8 @@ def smoke_runs(prefect_home, tmp_path_factory):
             results[label] = exc
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(store.EntryLock, "acquire", acquire)
-        for module, names in COMPUTATIONS.items():
-            mod = importlib.import_module(module)
-            for name in names:
-                mp.setattr(mod, name, counted(name, getattr(mod, name)))
+        mp.setattr(flows.pipeline, "STAGE_PROCESS_SETUP",
+                   (functools.partial(stage_probes.count_calls, str(calls_log), COMPUTATIONS),))
         threads = [threading.Thread(target=run, args=(label,)) for label in ("first", "second")]
         for t in threads:
             t.start()
@@ -83,6 +63,9 @@ def smoke_runs(prefect_home, tmp_path_factory):
         if isinstance(results[label], BaseException):
             raise results[label]
     first, second = results["first"], results["second"]
+    calls: dict[str, int] = {}
+    for name in calls_log.read_text().split():
+        calls[name] = calls.get(name, 0) + 1
     # Damage a recording of one stage: the third run recomputes that stage only.
     outputs = json.loads(Path(first["run_dir"], "outputs.json").read_text())["outputs"]
     damaged = Path(outputs["demonstrations/box_place-mocap"]["path"], "recordings", "demonstrations.rrd")
@@ -98,6 +81,8 @@ def test_overlapping_runs_write_each_entry_once_and_agree(smoke_runs):
     # 2 channels of demonstrations and experiences, 1 RRT-Connect database, 1 report
     assert calls == {"record_demonstrations": 2, "build_human_database": 2, "build_rrtc_database": 1,
                      "write_report": 1}, calls
+    runs = [_flow_run_of(r["run_dir"]) for r in (first, second)]  # the two runs did overlap
+    assert runs[0].start_time < runs[1].end_time and runs[1].start_time < runs[0].end_time
     docs = [json.loads(Path(r["run_dir"], "outputs.json").read_text()) for r in (first, second)]
     assert docs[0]["outputs"] == docs[1]["outputs"]
     assert docs[0]["files"] == docs[1]["files"] and len(docs[0]["files"]) > 20
@@ -291,13 +276,12 @@ def test_served_recompute_heals_once_and_runs_never_overlap(prefect_home, tmp_pa
 
 def test_failed_run_leaves_no_run_folder(prefect_home, tmp_path, monkeypatch):
     """A stage that fails before any output is published: no run folder, no empty work folder."""
-    import ertchd.stages
+    import stage_probes
+
+    import flows.pipeline
     from flows.pipeline import pipeline, store_root
 
-    def broken(*args, **kwargs):
-        raise RuntimeError("demonstrations failed on purpose")
-
-    monkeypatch.setattr(ertchd.stages, "record_demonstrations", broken)
+    monkeypatch.setattr(flows.pipeline, "STAGE_PROCESS_SETUP", (stage_probes.fail_demonstrations,))
     profile = tmp_path / "smoke.json"
     profile.write_text(json.dumps(SMOKE_PROFILE))
     with pytest.raises(RuntimeError, match="on purpose"):
@@ -314,7 +298,202 @@ def test_task_runs_name_their_stage_and_cell(smoke_runs):
     with get_client(sync_client=True) as client:
         names = {r.name for r in client.read_task_runs(
             task_run_filter=TaskRunFilter(name=TaskRunFilterName(like_="[")), limit=200)}
-    assert {"demonstrations[box_place/mocap]", "demonstrations[box_place/rgb]", "feature[box_place/rgb]",
-            "experiences[box_place/mocap]", "rrtc-experiences[box_place]"} <= names, names
+    assert set(STAGE_RUNS) <= names, names
     chunks = sorted(n for n in names if n.startswith("trial-chunk["))
     assert chunks and all(n.endswith(" trials]") and "box_place/condition" in n for n in chunks), chunks
+
+
+# ------------------------------------------------------------------------- what the UI shows
+def _flow_run_of(run_dir: str):
+    """The ``ertchd-pipeline`` flow run that wrote ``run_dir``."""
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import FlowFilter, FlowFilterName
+
+    with get_client(sync_client=True) as client:
+        runs = client.read_flow_runs(flow_filter=FlowFilter(name=FlowFilterName(any_=["ertchd-pipeline"])),
+                                     limit=200)
+    return next(r for r in runs if r.parameters.get("out") and
+                Path(r.parameters["out"]).resolve() == Path(run_dir).resolve())
+
+
+def _api_logs(flow_run_id, want: str, timeout: float = 30.0) -> list[str]:
+    """The messages the API holds for a flow run and its task runs (waiting up to ``timeout``
+    for a message containing ``want``: logs are sent in batches)."""
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import LogFilter, LogFilterFlowRunId
+
+    t0 = time.monotonic()
+    with get_client(sync_client=True) as client:
+        while True:
+            logs = client.read_logs(log_filter=LogFilter(flow_run_id=LogFilterFlowRunId(any_=[flow_run_id])))
+            messages = [log.message for log in logs]
+            if any(want in m for m in messages) or time.monotonic() - t0 > timeout:
+                return messages
+            time.sleep(0.5)
+
+
+def _artifacts(flow_run_id) -> dict[str, object]:
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import ArtifactFilter, ArtifactFilterFlowRunId
+
+    with get_client(sync_client=True) as client:
+        arts = client.read_artifacts(artifact_filter=ArtifactFilter(
+            flow_run_id=ArtifactFilterFlowRunId(any_=[flow_run_id])))
+    return {a.key: a for a in arts if a.key}
+
+
+STAGE_RUNS = ("demonstrations[box_place/mocap]", "demonstrations[box_place/rgb]", "feature[box_place/mocap]",
+              "feature[box_place/rgb]", "experiences[box_place/mocap]", "experiences[box_place/rgb]",
+              "rrtc-experiences[box_place]", "report[smoke: 10 trials]", "plans[box_place]")
+
+
+def test_stage_logs_and_the_run_folder_reach_the_api(smoke_runs):
+    """The Logs tab of a flow run holds every stage's start and end line at INFO and where the
+    outputs went.  Of two overlapping runs each stage ran in one (the other reused it)."""
+    first, second = smoke_runs["first"], smoke_runs["second"]
+    logs = {}
+    for r in (first, second):
+        fr = _flow_run_of(r["run_dir"])
+        logs[r["run_dir"]] = _api_logs(fr.id, f"outputs in {r['run_dir']}")
+        assert any(m.endswith(f"outputs in {r['run_dir']}") for m in logs[r["run_dir"]]), logs[r["run_dir"]]
+    both = [m for ms in logs.values() for m in ms]
+    for name in STAGE_RUNS:
+        assert f"{name} started" in both, name
+        assert any(m.startswith(f"{name} done in ") and " s; output " in m for m in both), name
+
+
+def test_console_stays_quiet_while_the_api_gets_the_stage_lines(smoke_runs, capfd):
+    """INFO lines go to the API only; the console handler passes warnings (ertchd run --verbose
+    lowers it)."""
+    from prefect import flow
+    from prefect.runtime import flow_run
+
+    from flows._store import FileRef
+    from flows.pipeline import report, run_stage
+
+    trials_ref = FileRef.of(Path(smoke_runs["first"]["run_dir"]) / "trials")
+
+    @flow(name="quiet-console")
+    def one_stage() -> str:
+        meta = {"profile": {"name": "quiet"}, "trials": 10}
+        run_stage({}, "report", report, trials_ref, meta, "quiet-console")
+        return flow_run.id
+
+    capfd.readouterr()
+    run_id = one_stage()
+    console = capfd.readouterr()
+    assert "report[quiet: 10 trials]" not in console.err + console.out, console.err[-2000:]
+    messages = _api_logs(run_id, "report[quiet: 10 trials] done in")
+    assert "report[quiet: 10 trials] started" in messages
+    assert any(m.startswith("report[quiet: 10 trials] done in") for m in messages), messages
+
+
+def test_flow_result_is_persisted(smoke_runs):
+    """The flow run's result (run folder, report, stages) can be read back from the API."""
+    first = smoke_runs["first"]
+    state = _flow_run_of(first["run_dir"]).state
+    assert state.is_completed()
+    stored = state.result()
+    assert stored["run_dir"] == first["run_dir"] and stored["report"] == first["report"]
+    # (an earlier test took "trials" out of the returned dict)
+    assert {k: v for k, v in stored["stages"].items() if k != "trials"} == \
+        {k: v for k, v in first["stages"].items() if k != "trials"}
+    assert stored["stages"]["trials"] in ("0 run", "10 run")
+
+
+def test_artifacts_embed_the_figure_and_show_percentages(smoke_runs):
+    """The report artifact has Fig. 8 inline (no relative link, broken in the UI), the summary
+    table says success in per cent, progress artifacts are keyed per stage, and the run
+    artifact names the run folder."""
+    import base64
+    import re
+
+    first, second = smoke_runs["first"], smoke_runs["second"]
+    arts = _artifacts(_flow_run_of(first["run_dir"]).id)
+    md = arts["ertchd-report"].data
+    assert "](fig8.png)" not in md and not re.search(r"!\[[^\]]*\]\((?![a-z]+:)", md)
+    inline = re.search(r"!\[Fig\. 8\]\(data:image/png;base64,([A-Za-z0-9+/=]+)\)", md)
+    fig = (Path(first["run_dir"]) / "report" / "fig8.png").read_bytes()
+    assert inline and base64.b64decode(inline.group(1)) == fig
+    rows = json.loads(arts["ertchd-summary"].data)
+    assert len(rows) == 10 and all(re.fullmatch(r"\d+ % \[\d+ %, \d+ %\]", r["success"]) for r in rows), rows
+    assert first["run_dir"] in arts["ertchd-run"].data
+    progress = {**_artifacts(_flow_run_of(second["run_dir"]).id), **arts}
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import ArtifactFilter, ArtifactFilterKey
+
+    with get_client(sync_client=True) as client:  # the trials' progress is the subflow's artifact
+        progress["progress-trials"] = max(client.read_artifacts(artifact_filter=ArtifactFilter(
+            key=ArtifactFilterKey(any_=["progress-trials"]))), key=lambda a: float(a.data))
+    for key in ("progress-demonstrations-box-place-mocap", "progress-demonstrations-box-place-rgb",
+                "progress-trials"):
+        assert key in progress, sorted(progress)
+        assert progress[key].type == "progress" and float(progress[key].data) == pytest.approx(100.0)
+
+
+def test_trials_take_their_specs_by_reference(smoke_runs, tmp_path):
+    """The trials subflow's parameters are a reference to a Parquet file of specs, not the list:
+    small whatever the number of trials (the paper profile has ~32k)."""
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import FlowFilter, FlowFilterName
+
+    from ertchd.bench import TrialSpec
+    from flows.pipeline import read_specs, write_specs
+
+    with get_client(sync_client=True) as client:
+        runs = client.read_flow_runs(flow_filter=FlowFilter(name=FlowFilterName(any_=["ertchd-trials"])),
+                                     limit=50)
+    assert runs
+    for r in runs:
+        assert len(json.dumps(r.parameters)) < 4096, r.parameters
+        assert r.parameters["specs"]["path"].endswith(".parquet")
+    many = [TrialSpec("hook_hang", "condition1", "ERTC-HD", f"p{i:05d}", i, 0, i, 10.0)
+            for i in range(32_000)]
+    ref = write_specs(many, tmp_path)
+    assert len(json.dumps(ref.__dict__)) < 400
+    assert read_specs(ref) == many and read_specs(ref, [31_999, 5]) == [many[31_999], many[5]]
+    assert write_specs(many, tmp_path) == ref  # named by content: written once
+    Path(ref.path).write_bytes(b"changed")
+    with pytest.raises(ValueError, match="missing or changed"):
+        read_specs(ref)
+
+
+def test_independent_stages_ran_side_by_side(smoke_runs):
+    """Each run's RGB demonstrations and RRT-Connect database ran at the same time, in
+    processes of the run's pool."""
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import FlowRunFilter, FlowRunFilterId
+
+    fr = _flow_run_of(smoke_runs["first"]["run_dir"])
+    with get_client(sync_client=True) as client:
+        runs = {r.name: r for r in client.read_task_runs(
+            flow_run_filter=FlowRunFilter(id=FlowRunFilterId(any_=[fr.id])))}
+    a, b = runs["demonstrations[box_place/rgb]"], runs["rrtc-experiences[box_place]"]
+    assert a.start_time < b.end_time and b.start_time < a.end_time, (a, b)
+    # the stage graph: feature and experiences name the task runs their inputs came from
+    feat = runs["feature[box_place/rgb]"]
+    assert {i.id for i in feat.task_inputs["demos"]} == {runs["demonstrations[box_place/rgb]"].id}
+
+
+def test_stage_processes_report_to_the_parent_board():
+    """A stage process's progress reports are shown on the flow process's board."""
+    import io
+    import queue
+
+    from ertchd._progress import ProgressBoard, progress_board
+    from flows.pipeline import _ProgressToParent, _replay_progress
+
+    q: queue.Queue = queue.Queue()
+    child = _ProgressToParent(q)
+    child.update("demonstrations box_place/rgb", 0, 8, "demonstrations box_place/rgb")
+    child.update("demonstrations box_place/rgb", 8, 8, None)
+    child.update("rrtc box_place", 1, 10, "RRT-Connect experiences box_place")
+    child.finish("rrtc box_place")
+    q.put(None)
+    stream = io.StringIO()
+    with progress_board(stream, terminal=False) as board:
+        assert isinstance(board, ProgressBoard)
+        _replay_progress(q)
+    text = stream.getvalue()
+    assert "demonstrations box_place/rgb: 0/8 started" in text and "8/8 done in" in text
+    assert "RRT-Connect experiences box_place: 1/10 ended in" in text

@@ -1,0 +1,39 @@
+"""Set-up functions for the pipeline's stage processes in tests (``flows.pipeline.STAGE_PROCESS_SETUP``).
+
+The stages run in a pool of processes, where a test's ``monkeypatch`` does not reach; these
+functions make the same patches there, as each stage process starts.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+
+
+def count_calls(log: str, computations: dict[str, tuple[str, ...]]) -> None:
+    """Append the name of every call of the ``computations`` (module -> function names) to
+    ``log``, one line each (``O_APPEND``: processes write whole lines)."""
+    for module, names in computations.items():
+        mod = importlib.import_module(module)
+        for name in names:
+            real = getattr(mod, name)
+
+            def call(*args, _real=real, _name=name, **kwargs):
+                fd = os.open(log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+                try:
+                    os.write(fd, f"{_name}\n".encode())
+                finally:
+                    os.close(fd)
+                return _real(*args, **kwargs)
+
+            setattr(mod, name, call)
+
+
+def fail_demonstrations() -> None:
+    """Every demonstration recording fails."""
+    import ertchd.stages
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("demonstrations failed on purpose")
+
+    ertchd.stages.record_demonstrations = broken
