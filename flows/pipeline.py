@@ -9,10 +9,21 @@ results; the code digest is one of every task's inputs, so an edit in ``ertchd/`
 the stages that depend on it, while a recomputed stage whose data is unchanged (only its Rerun
 recordings differ) leaves the stages after it cached.  Runs sharing the store write each entry
 one at a time (:func:`~flows._store.claim_dir`): a second run waits and reuses the entry.  A
-cached result whose file was deleted or changed is detected by its hash and recomputed.  The
-trials stage is a subflow whose chunks fan out on Dask (prefect-dask): a temporary local
-cluster by default, or an existing one given its address.  Trials are resumable: finished
-chunks are stored as Parquet parts and skipped by the next run.
+cached result whose file was deleted or changed is detected by its hash and recomputed.
+
+Independent stages run side by side (:func:`_run_chains`): each chain (demonstrations →
+feature → experiences of one task and channel, ERTC-RRTC's database of one task) is a thread
+of the flow that runs its stages one after another on the run's pool of ``workers`` processes
+(:func:`_stage_pool`, Prefect's ``ProcessPoolTaskRunner``), checking each output before the
+next stage starts; report and plans follow the trials the same way.  The trials stage is a
+subflow whose chunks fan out on Dask (prefect-dask): a temporary local cluster by default, or
+an existing one given its address; it takes its specs by reference (a Parquet file in the
+store, :func:`write_specs`) and hands each chunk its slice.  Trials are resumable: finished chunks are stored as Parquet
+parts and skipped by the next run.
+
+What the Prefect UI shows: task runs named after their cell, each stage's start and end lines
+at INFO in the run's logs, keyed progress artifacts, the report (Fig. 8 inline), the summary
+table and the run folder as artifacts, and the flow's result persisted as JSON.
 """
 
 from __future__ import annotations
