@@ -730,8 +730,8 @@ def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: di
 
 def _long_first(name: str) -> bool:
     """False (sorts first) for the chains that take longest: the RGB demonstrations (frames
-    rendered and tracked) and the RRT-Connect builds."""
-    return not (name.endswith("/rgb") or name.startswith("rrtc/"))
+    rendered and tracked)."""
+    return not name.endswith("/rgb")
 
 
 def _run_chains(chains: list[tuple[str, Callable[..., Any]]], runner: Any, refs: dict[str, FileRef],
@@ -768,7 +768,12 @@ def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | 
     chains = _stage_chains(prof, seed, code, channels, user, scenes,
                            rrtc=until != "experiences" and "ERTC-RRTC" in prof.planners)
     log.info("stages: %d chains on %d processes", len(chains), workers)
-    _run_chains(chains, runner, refs, states)
+    # ERTC-RRTC's builds have a wall-time budget (rrtc_budget): beside the CPU-heavy RGB
+    # demonstrations they got fewer experiences in it (hook_hang 2 instead of 4 of 10 on 2
+    # cores), so they run after the human chains, beside each other only.
+    human_chains = [c for c in chains if not c[0].startswith("rrtc/")]
+    _run_chains(human_chains, runner, refs, states)
+    _run_chains([c for c in chains if c[0].startswith("rrtc/")], runner, refs, states)
     log.info("stages done in %.1f s", time.perf_counter() - t0)
     human, gmr, rrtc = {}, {}, {}
     for t in prof.tasks:

@@ -459,8 +459,8 @@ def test_trials_take_their_specs_by_reference(smoke_runs, tmp_path):
 
 
 def test_independent_stages_ran_side_by_side(smoke_runs):
-    """Each run's RGB demonstrations and RRT-Connect database ran at the same time, in
-    processes of the run's pool."""
+    """Each run's RGB and mocap demonstration chains ran at the same time, in processes of the
+    run's pool; ERTC-RRTC's database (a wall-time budget) after them."""
     from prefect.client.orchestration import get_client
     from prefect.client.schemas.filters import FlowRunFilter, FlowRunFilterId
 
@@ -468,8 +468,10 @@ def test_independent_stages_ran_side_by_side(smoke_runs):
     with get_client(sync_client=True) as client:
         runs = {r.name: r for r in client.read_task_runs(
             flow_run_filter=FlowRunFilter(id=FlowRunFilterId(any_=[fr.id])))}
-    a, b = runs["demonstrations[box_place/rgb]"], runs["rrtc-experiences[box_place]"]
+    a, b = runs["demonstrations[box_place/rgb]"], runs["demonstrations[box_place/mocap]"]
     assert a.start_time < b.end_time and b.start_time < a.end_time, (a, b)
+    rrtc = runs["rrtc-experiences[box_place]"]
+    assert all(rrtc.start_time >= r.end_time for n, r in runs.items() if n.startswith("experiences["))
     # the stage graph: feature and experiences name the task runs their inputs came from
     feat = runs["feature[box_place/rgb]"]
     assert {i.id for i in feat.task_inputs["demos"]} == {runs["demonstrations[box_place/rgb]"].id}
