@@ -18,8 +18,8 @@ of the flow that runs its stages one after another on the run's pool of ``worker
 next stage starts; report and plans follow the trials the same way.  The trials stage is a
 subflow whose chunks fan out on Dask (prefect-dask): a temporary local cluster by default, or
 an existing one given its address; it takes its specs by reference (a Parquet file in the
-store, :func:`write_specs`) and hands each chunk its slice.  Trials are resumable: finished chunks are stored as Parquet
-parts and skipped by the next run.
+store, :func:`write_specs`) and hands each chunk its slice.  Trials are resumable: finished
+chunks are stored as Parquet parts and skipped by the next run.
 
 What the Prefect UI shows: task runs named after their cell, each stage's start and end lines
 at INFO in the run's logs, keyed progress artifacts, the report (Fig. 8 inline), the summary
