@@ -94,7 +94,7 @@ def test_trials_on_a_hand_started_cluster_land_in_the_store(prefect_home, cluste
 
     from ertchd.bench import ResultStore, TrialContext
     from flows._store import local_store_path
-    from flows.pipeline import _task_runner, _workers_share_this_api, trial_chunk, trials
+    from flows.pipeline import _task_runner, _workers_share_this_api, trial_chunk, trials, write_specs
 
     store_url = (cluster["base"] / "shared" / "store").as_uri()  # neither node's working folder
     monkeypatch.setenv("ERTCHD_STORE", store_url)
@@ -105,7 +105,7 @@ def test_trials_on_a_hand_started_cluster_land_in_the_store(prefect_home, cluste
     def on_cluster() -> int:
         with _workers_share_this_api(cluster["address"]):
             return trials.with_options(task_runner=_task_runner(cluster["address"], 1))(
-                specs, TrialContext(), str(folder), 1)
+                write_specs(specs, folder.parent / "specs"), TrialContext(), str(folder), 1)
 
     t0 = time.perf_counter()
     assert on_cluster() == len(specs)
