@@ -14,7 +14,7 @@ cached result whose file was deleted or changed is detected by its hash and reco
 Independent stages run side by side (:func:`_run_chains`): each chain (demonstrations →
 feature → experiences of one task and channel, ERTC-RRTC's database of one task) is a thread
 of the flow that runs its stages one after another on the run's pool of ``workers`` processes
-(:func:`_stage_pool`, Prefect's ``ProcessPoolTaskRunner``), checking each output before the
+(:func:`flows._running._stage_pool`, Prefect's ``ProcessPoolTaskRunner``), checking each output before the
 next stage starts; report and plans follow the trials the same way.  The trials stage is a
 subflow whose chunks fan out on Dask (prefect-dask): a temporary local cluster by default, or
 an existing one given its address; it takes its specs by reference (a Parquet file in the
@@ -28,7 +28,6 @@ table and the run folder as artifacts, and the flow's result persisted as JSON.
 
 from __future__ import annotations
 
-import base64
 import dataclasses
 import datetime as _dt
 import functools
@@ -36,7 +35,6 @@ import hashlib
 import json
 import os
 import re
-import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -45,9 +43,7 @@ from typing import Any
 
 from prefect import flow, get_run_logger, task, unmapped
 from prefect.artifacts import (
-    create_markdown_artifact,
     create_progress_artifact,
-    create_table_artifact,
     update_progress_artifact,
 )
 from prefect.cache_policies import NO_CACHE
@@ -56,16 +52,24 @@ from prefect.task_runners import ThreadPoolTaskRunner
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from ertchd._progress import finish_progress, progress_listener, report_progress
+from flows._artifacts import _artifacts, _run_artifact
 from flows._cache import StageCachePolicy, source_digest
 from flows._rundir import (
     RunLock,
-    check_cluster,
     check_dask_address,
     check_run_dir,
     check_store,
     check_workers,
     open_run_dir,
     publish_run,
+)
+from flows._running import (
+    _check_cluster,
+    _in_parallel,
+    _stage_pool,
+    _task_runner,
+    _workers_share_this_api,
+    run_stage,
 )
 from flows._store import (
     EntryLock,
@@ -400,195 +404,6 @@ def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> Fil
     return FileRef.of(publish_dir(out, final))
 
 
-# ----------------------------------------------------------------------------------- helpers
-def _has_cache_record(stage: Any, parameters: dict[str, Any]) -> bool:
-    """True when Prefect holds a cache record for this call of a stage task (its
-    :class:`~flows._cache.StageCachePolicy` key is in the key storage).  False for a forced
-    recompute (``refresh_cache``) and for any other task."""
-    policy = getattr(stage, "cache_policy", None)
-    if getattr(stage, "refresh_cache", False) or not isinstance(policy, StageCachePolicy) \
-            or not isinstance(policy.key_storage, Path):
-        return False
-    return (policy.key_storage / policy.compute_key(None, parameters, {})).is_file()
-
-
-def _run_task(stage: Any, args: tuple, kwargs: dict[str, Any], runner: Any,
-              upstream: dict[str, Any] | None) -> Any:
-    """Run a task to its final state: in this thread (``runner`` None, or a cache hit) or on
-    ``runner`` (a started Prefect task runner; what ``Task.submit`` does, with the upstream
-    task runs named so that the UI draws the stage graph).  Returns the state, or the future
-    when it ran on ``runner``."""
-    from prefect.client.schemas.objects import TaskRunResult
-    from prefect.utilities.callables import get_call_parameters
-
-    if runner is None or _has_cache_record(stage, get_call_parameters(stage.fn, args, kwargs)):
-        # A cache hit costs a few API calls: in this thread, no process to start for it.
-        return stage(*args, return_state=True, **kwargs)
-    deps = {name: {TaskRunResult(id=run_id)} for name, run_id in (upstream or {}).items() if run_id}
-    fut = runner.submit(stage, get_call_parameters(stage.fn, args, kwargs), dependencies=deps or None)
-    fut.wait()
-    return fut
-
-
-def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, runner: Any = None,
-              upstream: dict[str, Any] | None = None, ids: dict[str, Any] | None = None,
-              **kwargs: Any) -> FileRef:
-    """Run a cached stage; if its cached output is missing or corrupt, recompute it.
-
-    ``states[label]`` records how the stage ended: "Cached", "Completed", or "Recomputed"
-    (a cache hit whose files failed their hash check).  With ``runner`` (a started task
-    runner, e.g. the run's process pool) the stage runs there and this thread waits for it;
-    ``upstream`` maps the stage's parameters to the task-run ids they came from (the edges
-    of the flow run's graph), and ``ids[label]`` receives this stage's task-run id.
-    """
-    done = _run_task(stage, args, kwargs, runner, upstream)
-    state = getattr(done, "state", done)
-    ref = state.result()
-    states[label] = state.name
-    if not ref.ok():
-        get_run_logger().warning("cached output of %s is missing or corrupt; recomputing", label)
-        done = _run_task(stage.with_options(refresh_cache=True), args, kwargs, runner, upstream)
-        state = getattr(done, "state", done)
-        ref = state.result()
-        states[label] = "Recomputed"
-    if ids is not None:
-        ids[label] = getattr(done, "task_run_id", None) or state.state_details.task_run_id
-    return ref
-
-
-class _ProgressToParent:
-    """The progress board of a stage process: every report goes to the flow's process, whose
-    board shows it (:func:`_replay_progress`)."""
-
-    def __init__(self, queue: Any) -> None:
-        self.queue = queue
-
-    def update(self, key: str, done: int, total: int, description: str | None = None) -> None:
-        self.queue.put(("update", key, done, total, description))
-
-    def finish(self, key: str) -> None:
-        self.queue.put(("finish", key, 0, 0, None))
-
-
-STAGE_PROCESS_SETUP: tuple[Callable[[], None], ...] = ()
-"""Picklable callables each stage process runs when it starts, after its progress is routed
-to the parent (instrumentation: the tests count library calls in the stage processes)."""
-
-
-def _stage_process_init(queue: Any, setup: tuple[Callable[[], None], ...] = ()) -> None:
-    """Initializer of a stage process: its progress reports go to the parent's board."""
-    from ertchd._progress import install_board
-
-    install_board(_ProgressToParent(queue))
-    for fn in setup:
-        fn()
-
-
-def _replay_progress(queue: Any) -> None:
-    """Show the stage processes' reports on this process's board until ``None`` arrives."""
-    while (item := queue.get()) is not None:
-        kind, key, done, total, description = item
-        if kind == "update":
-            report_progress(key, done, total, description)
-        else:
-            finish_progress(key)
-
-
-@contextmanager
-def _stage_pool(workers: int) -> Iterator[Any]:
-    """The run's pool of ``workers`` stage processes (Prefect's ``ProcessPoolTaskRunner``).
-
-    Processes, not threads: the stages are CPU-bound in Python and in PyBullet, whose calls
-    hold the GIL, so threads would take turns on one core.  The processes report to this
-    run's Prefect API (``PREFECT_API_URL`` of a temporary server is set for them: otherwise
-    each would start a server of its own) and their progress reports come back to this
-    process's board.
-    """
-    import multiprocessing
-
-    from prefect.context import get_run_context
-    from prefect.task_runners import ProcessPoolTaskRunner
-
-    with _API_URL_GUARD:  # runs of one process (tests, threads) share the variable
-        if _API_URL_USERS[0] == 0 and "PREFECT_API_URL" not in os.environ:
-            os.environ["PREFECT_API_URL"] = str(get_run_context().client.api_url)
-            _API_URL_USERS[1] = True
-        _API_URL_USERS[0] += 1
-    queue = multiprocessing.get_context("spawn").Queue()
-    replay = threading.Thread(target=_replay_progress, args=(queue,), name="ertchd-stage-progress",
-                              daemon=True)
-    replay.start()
-    try:
-        with ProcessPoolTaskRunner(max_workers=workers, initializer=_stage_process_init,
-                                   initargs=(queue, STAGE_PROCESS_SETUP)) as runner:
-            yield runner
-    finally:
-        queue.put(None)
-        replay.join(timeout=5)
-        with _API_URL_GUARD:
-            _API_URL_USERS[0] -= 1
-            if _API_URL_USERS[0] == 0 and _API_URL_USERS[1]:
-                os.environ.pop("PREFECT_API_URL", None)
-                _API_URL_USERS[1] = False
-
-
-_API_URL_GUARD = threading.Lock()
-_API_URL_USERS: list = [0, False]
-"""Open stage pools of this process, and whether they set ``PREFECT_API_URL``."""
-
-
-def _in_parallel(jobs: list[Callable[[], Any]]) -> list[Any]:
-    """Run ``jobs`` in threads of this flow run (each in a copy of its context, so Prefect
-    knows the flow run they belong to); the results in order, the first failure raised."""
-    import contextvars
-    from concurrent.futures import ThreadPoolExecutor
-
-    if not jobs:
-        return []
-    with ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="ertchd-chain") as pool:
-        futures = [pool.submit(contextvars.copy_context().run, job) for job in jobs]
-        return [f.result() for f in futures]
-
-
-@contextmanager
-def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
-    """Workers report to this run's Prefect API instead of each starting a temporary server
-    of its own (:func:`flows._dask.api_for_workers`); an existing cluster's workers are
-    checked first (:func:`flows._rundir.check_cluster`: same code, the store, the API)."""
-    from flows._dask import api_for_workers, run_api_url
-
-    if dask_address:
-        _check_cluster(dask_address)
-    with api_for_workers(run_api_url()[0]):
-        yield
-
-
-def _check_cluster(dask_address: str, log: Callable[[str], None] | None = print) -> None:
-    """Every worker of the cluster at ``dask_address`` runs this ertchd, sees the store and
-    reaches this run's Prefect API (:func:`flows._rundir.check_cluster`)."""
-    import distributed
-
-    from flows._dask import run_api_url
-
-    api_url, temporary = run_api_url()
-    with distributed.Client(dask_address, timeout="10s") as client:
-        check_cluster(client, store_address(), api_url, temporary, log=log)
-
-
-def _task_runner(dask_address: str | None, workers: int) -> Any:
-    from prefect_dask import DaskTaskRunner
-
-    from flows._dask import ClusterTaskRunner
-
-    if dask_address:  # a scheduler that need not have ertchd installed
-        return ClusterTaskRunner(address=dask_address)
-    # Processes, one thread each: PyBullet clients are not safe to share across threads.
-    # Scratch space below ERTCHD_HOME, one sub-folder per worker, not a temp folder shared by all.
-    scratch = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve() / "dask-scratch"
-    return DaskTaskRunner(cluster_kwargs={"n_workers": workers, "threads_per_worker": 1, "processes": True,
-                                          "dashboard_address": ":0", "local_directory": str(scratch)})
-
-
 # ----------------------------------------------------------------------------------- the flow
 UNTIL = ("experiences", "report")
 """Where a run may stop: after the experience databases, or at the end (trials, report, plans)."""
@@ -831,63 +646,3 @@ def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | 
     return result
 
 
-def _percent(x: float | None) -> str:
-    return "–" if x is None else f"{100.0 * x:.0f} %"
-
-
-def _seconds(x: float | None) -> str:
-    return "–" if x is None else f"{x:.2f} s"
-
-
-def _embed_images(markdown: str, folder: Path) -> str:
-    """Markdown with each relative image link (``![Fig. 8](fig8.png)``) replaced by the image
-    inline as a ``data:`` URI: the Prefect UI has no access to the run folder, so a relative
-    link is a broken image there.  An image that is missing is left out with a note."""
-
-    def inline(match: re.Match) -> str:
-        alt, target = match.group(1), match.group(2)
-        if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # already a URL (http:, data:, ...)
-            return match.group(0)
-        path = folder / target
-        if not path.is_file():
-            return f"*({alt}: {target} is missing)*"
-        mime = {".png": "image/png", ".svg": "image/svg+xml", ".jpg": "image/jpeg"}.get(path.suffix.lower(),
-                                                                                      "application/octet-stream")
-        return f"![{alt}](data:{mime};base64,{base64.b64encode(path.read_bytes()).decode()})"
-
-    return re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", inline, markdown)
-
-
-def _artifacts(run_dir: Path) -> None:
-    """The summary table (success in per cent, times in seconds) and the report with Fig. 8
-    inline, as keyed artifacts of the flow run."""
-    import polars as pl
-
-    summ = run_dir / "report" / "summary.csv"
-    if summ.exists():
-        table = pl.read_csv(summ)
-        rows = []
-        for r in table.to_dicts():
-            ci = (f" [{_percent(r.get('success_ci_lo'))}, {_percent(r.get('success_ci_hi'))}]"
-                  if r.get("success_ci_lo") is not None else "")
-            rows.append({"task": r["task"], "condition": r["condition"], "planner": r["planner"], "n": r["n"],
-                         "success": _percent(r.get("success_rate")) + ci,
-                         "mean time (all runs)": _seconds(r.get("mean_time_all")),
-                         "sd": _seconds(r.get("sd_time_all")), "median": _seconds(r.get("median_time_all"))})
-        create_table_artifact(rows, key="ertchd-summary",
-                              description="success rate (95 % CI) and planning time per task × condition × "
-                                          "planner; failures count at the time limit")
-    md = run_dir / "report" / "report.md"
-    if md.exists():
-        create_markdown_artifact(_embed_images(md.read_text(), md.parent), key="ertchd-report",
-                                 description="benchmark report with Fig. 8")
-
-
-def _run_artifact(result: dict[str, Any]) -> None:
-    """Where the run's outputs are and how each stage ended, as the artifact ``ertchd-run``."""
-    lines = ["# ertchd run", "", f"- **run folder**: `{result['run_dir']}`"]
-    if result.get("report"):
-        lines.append(f"- **report**: `{result['report']}`")
-    lines += ["- **check**: `ertchd verify " + result["run_dir"] + "`", "", "| stage | ended |", "|---|---|"]
-    lines += [f"| {k} | {v} |" for k, v in result["stages"].items()]
-    create_markdown_artifact("\n".join(lines), key="ertchd-run", description="run folder, report and stages")

@@ -15,8 +15,9 @@ import uuid
 from prefect import flow
 
 import flows  # noqa: F401  (store and Prefect settings; the test passes them in the environment too)
+from flows._running import run_stage
 from flows._store import FileRef, claim_dir, publish_dir
-from flows.pipeline import _stage_dir, _stage_task, run_stage
+from flows.pipeline import _stage_dir, _stage_task
 
 
 @_stage_task("served-toy", task_run_name="served-toy[{name}]")

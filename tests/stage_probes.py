@@ -1,4 +1,4 @@
-"""Set-up functions for the pipeline's stage processes in tests (``flows.pipeline.STAGE_PROCESS_SETUP``).
+"""Set-up functions for the pipeline's stage processes in tests (``flows._running.STAGE_PROCESS_SETUP``).
 
 The stages run in a pool of processes, where a test's ``monkeypatch`` does not reach; these
 functions make the same patches there, as each stage process starts.

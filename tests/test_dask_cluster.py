@@ -93,8 +93,9 @@ def test_trials_on_a_hand_started_cluster_land_in_the_store(prefect_home, cluste
     from prefect import flow
 
     from ertchd.bench import ResultStore, TrialContext
+    from flows._running import _task_runner, _workers_share_this_api
     from flows._store import local_store_path
-    from flows.pipeline import _task_runner, _workers_share_this_api, trial_chunk, trials, write_specs
+    from flows.pipeline import trial_chunk, trials, write_specs
 
     store_url = (cluster["base"] / "shared" / "store").as_uri()  # neither node's working folder
     monkeypatch.setenv("ERTCHD_STORE", store_url)

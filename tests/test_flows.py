@@ -36,6 +36,7 @@ def smoke_runs(prefect_home, tmp_path_factory):
 
     import stage_probes
 
+    import flows._running
     import flows.pipeline
     from flows.pipeline import pipeline
 
@@ -52,7 +53,7 @@ def smoke_runs(prefect_home, tmp_path_factory):
             results[label] = exc
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(flows.pipeline, "STAGE_PROCESS_SETUP",
+        mp.setattr(flows._running, "STAGE_PROCESS_SETUP",
                    (functools.partial(stage_probes.count_calls, str(calls_log), COMPUTATIONS),))
         threads = [threading.Thread(target=run, args=(label,)) for label in ("first", "second")]
         for t in threads:
@@ -144,8 +145,9 @@ def test_code_digest_and_corrupt_outputs_invalidate(smoke_runs, monkeypatch):
     """A new library digest reruns a stage; a cached output with a bad hash is recomputed."""
     from prefect import flow
 
+    from flows._running import run_stage
     from flows._store import FileRef
-    from flows.pipeline import report, run_stage
+    from flows.pipeline import report
 
     first = smoke_runs["first"]
     trials_ref = FileRef.of(Path(first["run_dir"]) / "trials")
@@ -278,10 +280,10 @@ def test_failed_run_leaves_no_run_folder(prefect_home, tmp_path, monkeypatch):
     """A stage that fails before any output is published: no run folder, no empty work folder."""
     import stage_probes
 
-    import flows.pipeline
+    import flows._running
     from flows.pipeline import pipeline, store_root
 
-    monkeypatch.setattr(flows.pipeline, "STAGE_PROCESS_SETUP", (stage_probes.fail_demonstrations,))
+    monkeypatch.setattr(flows._running, "STAGE_PROCESS_SETUP", (stage_probes.fail_demonstrations,))
     profile = tmp_path / "smoke.json"
     profile.write_text(json.dumps(SMOKE_PROFILE))
     with pytest.raises(RuntimeError, match="on purpose"):
@@ -368,8 +370,9 @@ def test_console_stays_quiet_while_the_api_gets_the_stage_lines(smoke_runs, capf
     from prefect import flow
     from prefect.runtime import flow_run
 
+    from flows._running import run_stage
     from flows._store import FileRef
-    from flows.pipeline import report, run_stage
+    from flows.pipeline import report
 
     trials_ref = FileRef.of(Path(smoke_runs["first"]["run_dir"]) / "trials")
 
@@ -483,7 +486,7 @@ def test_stage_processes_report_to_the_parent_board():
     import queue
 
     from ertchd._progress import ProgressBoard, progress_board
-    from flows.pipeline import _ProgressToParent, _replay_progress
+    from flows._running import _ProgressToParent, _replay_progress
 
     q: queue.Queue = queue.Queue()
     child = _ProgressToParent(q)

@@ -1,0 +1,216 @@
+"""How the pipeline runs its stages: cached Prefect tasks (recomputed when their output is
+damaged), a pool of worker processes for stages side by side with their progress relayed to
+the console board, and the task runner of the trials (a local Dask cluster or an existing one).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from prefect import get_run_logger
+
+import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
+from ertchd._progress import finish_progress, report_progress
+from flows._cache import StageCachePolicy
+from flows._rundir import (
+    check_cluster,
+)
+from flows._store import (
+    FileRef,
+    store_address,
+)
+
+
+def _has_cache_record(stage: Any, parameters: dict[str, Any]) -> bool:
+    """True when Prefect holds a cache record for this call of a stage task (its
+    :class:`~flows._cache.StageCachePolicy` key is in the key storage).  False for a forced
+    recompute (``refresh_cache``) and for any other task."""
+    policy = getattr(stage, "cache_policy", None)
+    if getattr(stage, "refresh_cache", False) or not isinstance(policy, StageCachePolicy) \
+            or not isinstance(policy.key_storage, Path):
+        return False
+    return (policy.key_storage / policy.compute_key(None, parameters, {})).is_file()
+
+
+def _run_task(stage: Any, args: tuple, kwargs: dict[str, Any], runner: Any,
+              upstream: dict[str, Any] | None) -> Any:
+    """Run a task to its final state: in this thread (``runner`` None, or a cache hit) or on
+    ``runner`` (a started Prefect task runner; what ``Task.submit`` does, with the upstream
+    task runs named so that the UI draws the stage graph).  Returns the state, or the future
+    when it ran on ``runner``."""
+    from prefect.client.schemas.objects import TaskRunResult
+    from prefect.utilities.callables import get_call_parameters
+
+    if runner is None or _has_cache_record(stage, get_call_parameters(stage.fn, args, kwargs)):
+        # A cache hit costs a few API calls: in this thread, no process to start for it.
+        return stage(*args, return_state=True, **kwargs)
+    deps = {name: {TaskRunResult(id=run_id)} for name, run_id in (upstream or {}).items() if run_id}
+    fut = runner.submit(stage, get_call_parameters(stage.fn, args, kwargs), dependencies=deps or None)
+    fut.wait()
+    return fut
+
+
+def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, runner: Any = None,
+              upstream: dict[str, Any] | None = None, ids: dict[str, Any] | None = None,
+              **kwargs: Any) -> FileRef:
+    """Run a cached stage; if its cached output is missing or corrupt, recompute it.
+
+    ``states[label]`` records how the stage ended: "Cached", "Completed", or "Recomputed"
+    (a cache hit whose files failed their hash check).  With ``runner`` (a started task
+    runner, e.g. the run's process pool) the stage runs there and this thread waits for it;
+    ``upstream`` maps the stage's parameters to the task-run ids they came from (the edges
+    of the flow run's graph), and ``ids[label]`` receives this stage's task-run id.
+    """
+    done = _run_task(stage, args, kwargs, runner, upstream)
+    state = getattr(done, "state", done)
+    ref = state.result()
+    states[label] = state.name
+    if not ref.ok():
+        get_run_logger().warning("cached output of %s is missing or corrupt; recomputing", label)
+        done = _run_task(stage.with_options(refresh_cache=True), args, kwargs, runner, upstream)
+        state = getattr(done, "state", done)
+        ref = state.result()
+        states[label] = "Recomputed"
+    if ids is not None:
+        ids[label] = getattr(done, "task_run_id", None) or state.state_details.task_run_id
+    return ref
+
+
+class _ProgressToParent:
+    """The progress board of a stage process: every report goes to the flow's process, whose
+    board shows it (:func:`_replay_progress`)."""
+
+    def __init__(self, queue: Any) -> None:
+        self.queue = queue
+
+    def update(self, key: str, done: int, total: int, description: str | None = None) -> None:
+        self.queue.put(("update", key, done, total, description))
+
+    def finish(self, key: str) -> None:
+        self.queue.put(("finish", key, 0, 0, None))
+
+
+STAGE_PROCESS_SETUP: tuple[Callable[[], None], ...] = ()
+"""Picklable callables each stage process runs when it starts, after its progress is routed
+to the parent (instrumentation: the tests count library calls in the stage processes)."""
+
+
+def _stage_process_init(queue: Any, setup: tuple[Callable[[], None], ...] = ()) -> None:
+    """Initializer of a stage process: its progress reports go to the parent's board."""
+    from ertchd._progress import install_board
+
+    install_board(_ProgressToParent(queue))
+    for fn in setup:
+        fn()
+
+
+def _replay_progress(queue: Any) -> None:
+    """Show the stage processes' reports on this process's board until ``None`` arrives."""
+    while (item := queue.get()) is not None:
+        kind, key, done, total, description = item
+        if kind == "update":
+            report_progress(key, done, total, description)
+        else:
+            finish_progress(key)
+
+
+@contextmanager
+def _stage_pool(workers: int) -> Iterator[Any]:
+    """The run's pool of ``workers`` stage processes (Prefect's ``ProcessPoolTaskRunner``).
+
+    Processes, not threads: the stages are CPU-bound in Python and in PyBullet, whose calls
+    hold the GIL, so threads would take turns on one core.  The processes report to this
+    run's Prefect API (``PREFECT_API_URL`` of a temporary server is set for them: otherwise
+    each would start a server of its own) and their progress reports come back to this
+    process's board.
+    """
+    import multiprocessing
+
+    from prefect.context import get_run_context
+    from prefect.task_runners import ProcessPoolTaskRunner
+
+    with _API_URL_GUARD:  # runs of one process (tests, threads) share the variable
+        if _API_URL_USERS[0] == 0 and "PREFECT_API_URL" not in os.environ:
+            os.environ["PREFECT_API_URL"] = str(get_run_context().client.api_url)
+            _API_URL_USERS[1] = True
+        _API_URL_USERS[0] += 1
+    queue = multiprocessing.get_context("spawn").Queue()
+    replay = threading.Thread(target=_replay_progress, args=(queue,), name="ertchd-stage-progress",
+                              daemon=True)
+    replay.start()
+    try:
+        with ProcessPoolTaskRunner(max_workers=workers, initializer=_stage_process_init,
+                                   initargs=(queue, STAGE_PROCESS_SETUP)) as runner:
+            yield runner
+    finally:
+        queue.put(None)
+        replay.join(timeout=5)
+        with _API_URL_GUARD:
+            _API_URL_USERS[0] -= 1
+            if _API_URL_USERS[0] == 0 and _API_URL_USERS[1]:
+                os.environ.pop("PREFECT_API_URL", None)
+                _API_URL_USERS[1] = False
+
+
+_API_URL_GUARD = threading.Lock()
+_API_URL_USERS: list = [0, False]
+"""Open stage pools of this process, and whether they set ``PREFECT_API_URL``."""
+
+
+def _in_parallel(jobs: list[Callable[[], Any]]) -> list[Any]:
+    """Run ``jobs`` in threads of this flow run (each in a copy of its context, so Prefect
+    knows the flow run they belong to); the results in order, the first failure raised."""
+    import contextvars
+    from concurrent.futures import ThreadPoolExecutor
+
+    if not jobs:
+        return []
+    with ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="ertchd-chain") as pool:
+        futures = [pool.submit(contextvars.copy_context().run, job) for job in jobs]
+        return [f.result() for f in futures]
+
+
+@contextmanager
+def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
+    """Workers report to this run's Prefect API instead of each starting a temporary server
+    of its own (:func:`flows._dask.api_for_workers`); an existing cluster's workers are
+    checked first (:func:`flows._rundir.check_cluster`: same code, the store, the API)."""
+    from flows._dask import api_for_workers, run_api_url
+
+    if dask_address:
+        _check_cluster(dask_address)
+    with api_for_workers(run_api_url()[0]):
+        yield
+
+
+def _check_cluster(dask_address: str, log: Callable[[str], None] | None = print) -> None:
+    """Every worker of the cluster at ``dask_address`` runs this ertchd, sees the store and
+    reaches this run's Prefect API (:func:`flows._rundir.check_cluster`)."""
+    import distributed
+
+    from flows._dask import run_api_url
+
+    api_url, temporary = run_api_url()
+    with distributed.Client(dask_address, timeout="10s") as client:
+        check_cluster(client, store_address(), api_url, temporary, log=log)
+
+
+def _task_runner(dask_address: str | None, workers: int) -> Any:
+    from prefect_dask import DaskTaskRunner
+
+    from flows._dask import ClusterTaskRunner
+
+    if dask_address:  # a scheduler that need not have ertchd installed
+        return ClusterTaskRunner(address=dask_address)
+    # Processes, one thread each: PyBullet clients are not safe to share across threads.
+    # Scratch space below ERTCHD_HOME, one sub-folder per worker, not a temp folder shared by all.
+    scratch = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve() / "dask-scratch"
+    return DaskTaskRunner(cluster_kwargs={"n_workers": workers, "threads_per_worker": 1, "processes": True,
+                                          "dashboard_address": ":0", "local_directory": str(scratch)})
+
+
