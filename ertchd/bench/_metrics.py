@@ -7,17 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from ertchd.planners import path_length  # the one definition (PlanResult uses it too)
+
 __all__ = ["measures_from_result", "path_length", "path_smoothness"]
-
-
-def path_length(path: Any) -> float | None:
-    """Euclidean joint-space length of ``path`` (k, n); None without a path."""
-    if path is None:
-        return None
-    p = np.asarray(path, dtype=float)
-    if p.ndim != 2 or p.shape[0] == 0:
-        return None
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
 
 
 def path_smoothness(path: Any) -> float | None:

@@ -24,23 +24,23 @@ from ._ertc import ERTC, map_experience, select_experience
 from ._gmr import GaussianMixtureRegression
 from ._gmrrrt import GMRRRT
 from ._ompl import OMPL_STATUS_MAP, OMPLPlanner
-from ._problem import ExperienceSet, PlanResult, PlanStatus, Problem, check_time_limit
+from ._problem import ExperienceSet, PlanResult, PlanStatus, Problem, check_time_limit, path_length
 from ._protocols import CheckCounts, CountingChecker, MotionValidator, StateValidityChecker
 from ._rrtconnect import RRTConnect, default_range
 from ._space import JointSpace
 from ._validate import PathValidation, validate_path
 
 __all__ = [
-    "ERTC",
-    "GMRRRT",
-    "OMPL_STATUS_MAP",
     "CheckCounts",
     "CountingChecker",
+    "ERTC",
     "ExperienceSet",
+    "GMRRRT",
     "GaussianMixtureRegression",
     "JointSpace",
     "MotionValidator",
     "OMPLPlanner",
+    "OMPL_STATUS_MAP",
     "Outcome",
     "PathValidation",
     "PlanResult",
@@ -52,6 +52,7 @@ __all__ = [
     "check_time_limit",
     "default_range",
     "map_experience",
+    "path_length",
     "select_experience",
     "validate_path",
 ]

@@ -17,7 +17,17 @@ from numpy.typing import NDArray
 from ._protocols import CheckCounts, MotionValidator, StateValidityChecker
 from ._space import JointSpace
 
-__all__ = ["ExperienceSet", "PlanResult", "PlanStatus", "Problem", "check_time_limit"]
+__all__ = ["ExperienceSet", "PlanResult", "PlanStatus", "Problem", "check_time_limit", "path_length"]
+
+
+def path_length(path: Any) -> float | None:
+    """Euclidean joint-space length of ``path`` (k, n) in rad; None without a path."""
+    if path is None:
+        return None
+    p = np.asarray(path, dtype=float)
+    if p.ndim != 2 or p.shape[0] == 0:
+        return None
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
 
 
 @dataclass
@@ -166,9 +176,8 @@ class PlanResult:
     @property
     def path_length(self) -> float:
         """Euclidean joint-space length of the path (``nan`` without a path)."""
-        if self.path is None:
-            return math.nan
-        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
+        length = path_length(self.path)
+        return math.nan if length is None else length
 
 
 def check_time_limit(time_limit: float) -> float:
