@@ -27,6 +27,8 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
+from ertchd._io import atomic_write_json
+
 RUN_MARKER = ".ertchd-run.json"
 """The run folder's ownership record (profile, seed, files written by ertchd)."""
 LOCK_NAME = ".ertchd-run.lock"
@@ -314,10 +316,8 @@ class RunMarker:
     def write(self, run_dir: Path) -> None:
         """Write atomically (temporary file + rename)."""
         path = Path(run_dir) / RUN_MARKER
-        tmp = path.with_name(f".{RUN_MARKER}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"format": MARKER_FORMAT, "profile": self.profile, "seed": self.seed,
-                                   "owned": sorted(set(self.owned))}, indent=1))
-        os.replace(tmp, path)
+        atomic_write_json(path, {"format": MARKER_FORMAT, "profile": self.profile, "seed": self.seed,
+                                 "owned": sorted(set(self.owned))}, allow_nan=True)
 
     def same_run(self, profile: dict[str, Any], seed: int) -> bool:
         """True when ``profile`` (a `Profile.to_dict`) and ``seed`` are the ones recorded."""
@@ -617,9 +617,7 @@ def publish_run(run_dir: str | os.PathLike, refs: dict[str, Any], states: dict[s
                 break
     files = {rel: sha256_path(run_dir / rel) for rel in sorted(sources)}
     doc = {"outputs": {k: dataclasses.asdict(v) for k, v in refs.items()}, "stages": states, "files": files}
-    tmp = run_dir / f".{OUTPUTS_NAME}.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps(doc, indent=1))
-    os.replace(tmp, run_dir / OUTPUTS_NAME)
+    atomic_write_json(run_dir / OUTPUTS_NAME, doc, allow_nan=True)
     marker.owned = sorted(set(sources) | {OUTPUTS_NAME})
     marker.write(run_dir)
     return files
