@@ -205,7 +205,8 @@ class _CpuTimed:
             self.cpu += _clock() - t0
 
 
-def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float]) -> None:
+def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float],
+                     planners: tuple[str, ...] = ("RRT-Connect", "ERTC-HD")) -> None:
     from ertchd.planners import ERTC, RRTConnect
     from ertchd.world import planner_problem
 
@@ -221,7 +222,7 @@ def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float]) ->
     for task in TASK_NAMES:
         problems = problem_set(task, "condition2").problems[:n_problems]
         dbs = {p.target: _leave_one_out_database(task, p.target) for p in problems}
-        for pname in ("RRT-Connect", "ERTC-HD"):
+        for pname in planners:
             stats = {}
             for checker in ("old", "new"):
                 rows = []
@@ -333,6 +334,7 @@ def main() -> None:
     ap.add_argument("--problems", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--limits", default="10,5,10", help="planning time limits shelf,box,hook (s)")
+    ap.add_argument("--planners", default="RRT-Connect,ERTC-HD", help="planning: which planners")
     ap.add_argument("--run", help="trials: a quick run folder's databases (default: stand-ins "
                     "from the scripted solutions)")
     ap.add_argument("--profile", default="quick", help="trials: the profile whose trials run")
@@ -351,7 +353,7 @@ def main() -> None:
         section_soundness(args.states, args.motions, args.seed + 1)
     if "planning" in sections:
         limits = dict(zip(TASK_NAMES, (float(x) for x in args.limits.split(",")), strict=True))
-        section_planning(args.problems, args.seeds, limits)
+        section_planning(args.problems, args.seeds, limits, tuple(args.planners.split(",")))
     if "trials" in sections:
         section_trials(args.run, args.trials_checker, args.profile)
     print(f"\n[{time.perf_counter() - t0:.0f} s]")

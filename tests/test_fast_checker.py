@@ -15,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from ertchd.planners import CountingChecker
 from ertchd.robot import JOINT_LIMITS
 from ertchd.tasks import TASK_NAMES, problem_set, scripted_path
 from ertchd.world import ConfigurationError, PathAuditor, World, _fast
@@ -344,3 +345,79 @@ def test_counters_of_single_calls(scenes):
     c = fast.counters
     assert c.motions == 1 and c.covered == fast.motion_steps(p.start, q1)
     assert 0 < c.states <= c.covered + 1  # q0 is evaluated for its spare
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_chain_check_equals_motion_by_motion(scenes, task):
+    """``valid_prefix`` (one compiled call per chain) gives the answer and the counts of
+    calling ``check_motion`` motion by motion and stopping at the first rejected one, on
+    both checkers; chains near obstacles reach the PyBullet fallback inside the chain."""
+    _, fast, slow, path, near = scenes[task]
+    rng = np.random.default_rng(17)
+    chains = [path[i:i + 11] for i in range(0, len(path) - 2, 7)]
+    for i in range(0, len(path) - 2, 3):  # jittered by 4 mrad: close to contact
+        chains.append(path[i:i + 11] + rng.normal(0.0, 0.004, path[i:i + 11].shape))
+    for i in range(150):
+        start = near[i] if i % 2 else rng.uniform(LO, HI)
+        steps = rng.normal(0.0, rng.choice([0.01, 0.05, 0.2]), (int(rng.integers(1, 12)), 6))
+        chains.append(np.clip(start + np.cumsum(steps, axis=0), LO, HI))
+    chains.append(np.vstack([path[0], path[0] + 9.0]))  # outside the joint limits
+    chains.append(path[:1])  # no motion at all
+    fallback = 0
+    for world in (fast, slow):
+        for chain in chains:
+            world.counters.reset()
+            want = len(chain) - 1
+            for m in range(len(chain) - 1):
+                if not world.check_motion(chain[m], chain[m + 1]):
+                    want = m
+                    break
+            one_by_one = world.counters.as_tuple()
+            world.counters.reset()
+            assert world.valid_prefix(chain) == want
+            assert world.counters.as_tuple() == one_by_one
+            fallback += world.counters.fallback if world is fast else 0
+    assert fallback > 0  # some chains stopped for PyBullet and went on
+    answers = [fast.valid_prefix(c) == len(c) - 1 for c in chains]
+    assert 0.1 < np.mean(answers) < 0.95  # both outcomes occur
+    counting = CountingChecker(fast, fast)
+    accepted = counting.valid_prefix(chains[-3])
+    assert counting.motions == accepted + (accepted < len(chains[-3]) - 1)
+    with pytest.raises(ConfigurationError, match="NaN"):
+        fast.valid_prefix(np.vstack([path[0], np.full(6, np.nan)]))
+    with pytest.raises(ConfigurationError, match=r"shape \(k, 6\)"):
+        fast.valid_prefix(np.zeros((3, 5)))
+
+
+class _OneMotionAtATime:
+    """The World's checks without its chain call (``valid_prefix``)."""
+
+    def __init__(self, world: World) -> None:
+        self.is_valid = world.is_valid
+        self.check_motion = world.check_motion
+
+
+def test_ertc_same_plan_with_chain_checks():
+    """ERTC checks each micro-experience as one chain when the checker can: the same plan,
+    trees and check counts as motion by motion (box problem 1; database: the scripted
+    solutions of the other nominal targets)."""
+    from ertchd.experience import ExperienceDatabase, resample_path
+    from ertchd.planners import ERTC, Problem
+    from ertchd.world import planner_problem
+
+    problems = problem_set("box_place", "condition2").problems
+    q = problems[1]
+    with World(q.scene) as world:
+        paths = [resample_path(scripted_path(p, world)) for p in problems if p.target != q.target]
+        db = ExperienceDatabase(np.array(paths), sources="human", tasks="box_place",
+                                channels="mocap", seeds=0)
+        chained = ERTC(db).solve(planner_problem(q, world), 30.0, seed=0)
+        plain = planner_problem(q, world)
+        one = _OneMotionAtATime(world)
+        plain = Problem(plain.space, plain.start, plain.goal, one, one)
+        stepwise = ERTC(db).solve(plain, 30.0, seed=0)
+    assert chained.solved and stepwise.solved
+    assert chained.info["solved_by"] == stepwise.info["solved_by"] != "mapping"
+    np.testing.assert_allclose(chained.path, stepwise.path, rtol=0, atol=1e-12)
+    assert chained.tree_sizes == stepwise.tree_sizes
+    assert chained.checks == stepwise.checks

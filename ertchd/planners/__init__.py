@@ -25,13 +25,20 @@ from ._gmr import GaussianMixtureRegression
 from ._gmrrrt import GMRRRT
 from ._ompl import OMPL_STATUS_MAP, OMPLPlanner
 from ._problem import ExperienceSet, PlanResult, PlanStatus, Problem, check_time_limit, path_length
-from ._protocols import CheckCounts, CountingChecker, MotionValidator, StateValidityChecker
+from ._protocols import (
+    ChainValidator,
+    CheckCounts,
+    CountingChecker,
+    MotionValidator,
+    StateValidityChecker,
+)
 from ._rrtconnect import RRTConnect, default_range
 from ._space import JointSpace
 from ._validate import PathValidation, validate_path
 
 __all__ = [
     "CheckCounts",
+    "ChainValidator",
     "CountingChecker",
     "ERTC",
     "ExperienceSet",

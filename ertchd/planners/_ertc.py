@@ -204,10 +204,14 @@ class ERTC(Planner):
 
     Differences from OMPL's ``ERTConnect`` (deliberate, small): a segment waypoint outside the
     joint limits makes the attempt fail before any check (OMPL leaves bounds to the user's
-    checker); the clock is also checked inside segment validation so the time limit is kept
-    with expensive checkers; no approximate solutions are returned (OMPL returns the start-tree
-    node nearest to the goal on timeout); one experience per query, chosen from a database
-    (OMPL takes a single experience from the caller).
+    checker); the clock is also read before each segment's check (and before each motion
+    when the motion validator checks motions one at a time), so the time limit is kept with
+    expensive checkers; a segment's motions go to the checker as one chain
+    (`CountingChecker.valid_prefix`: one compiled call with the ``World``'s fast path), the
+    mapped experience in chains of ``max_inc`` motions; no approximate solutions are
+    returned (OMPL returns the start-tree node nearest to the goal on timeout); one
+    experience per query, chosen from a database (OMPL takes a single experience from the
+    caller).
 
     Parameters
     ----------
@@ -283,11 +287,11 @@ class ERTC(Planner):
             "solved_by": None,
         }
         clock = time.perf_counter
-        check_motion = checker.check_motion
 
         # --- 2. the mapped experience as is -------------------------------------------
+        # in chains of max_inc motions (a micro-experience's length), the clock read between
         mapped_ok = True
-        for k in range(last):
+        for k in range(0, last, max_inc):
             if clock() >= deadline:
                 return Outcome(
                     PlanStatus.TIMEOUT,
@@ -295,7 +299,8 @@ class ERTC(Planner):
                     message="time limit reached while checking the mapped experience",
                     info=info,
                 )
-            if not check_motion(exp[k], exp[k + 1]):
+            chain = exp[k : k + max_inc + 1]
+            if checker.valid_prefix(chain, deadline) < len(chain) - 1:
                 mapped_ok = False
                 break
         if mapped_ok:
@@ -436,14 +441,10 @@ class _SegmentContext:
         return ref + b[None, :] + t * lin[None, :]
 
     def _check(self, seg: NDArray[np.float64]) -> bool:
-        if not self.space.contains_all(seg):
+        """Every waypoint inside the joint limits and every motion valid (one chain call)."""
+        if not self.space.contains_all(seg) or time.perf_counter() >= self.deadline:
             return False
-        check_motion = self.checker.check_motion
-        clock = time.perf_counter
-        for k in range(1, seg.shape[0]):
-            if clock() >= self.deadline or not check_motion(seg[k - 1], seg[k]):
-                return False
-        return True
+        return self.checker.valid_prefix(seg, self.deadline) == seg.shape[0] - 1
 
     def connect(
         self, q_i: NDArray[np.float64], a_i: int, q_t: NDArray[np.float64], a_t: int

@@ -9,13 +9,16 @@ plugged in.  `CheckCounts` is the package's one counter type: the planners' snap
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["CheckCounts", "CountingChecker", "MotionValidator", "StateValidityChecker"]
+__all__ = ["ChainValidator", "CheckCounts", "CountingChecker", "MotionValidator",
+           "StateValidityChecker"]
 
 
 @runtime_checkable
@@ -38,6 +41,23 @@ class MotionValidator(Protocol):
 
     def check_motion(self, q0: NDArray[np.float64], q1: NDArray[np.float64]) -> bool:
         """Return True when the segment from ``q0`` (n,) to ``q1`` (n,) is valid."""
+        ...
+
+
+@runtime_checkable
+class ChainValidator(Protocol):
+    """Optional, beside `MotionValidator`: checks a chain of motions in one call.
+
+    ``valid_prefix(path)`` must give the same answer (and, for a counting checker, the same
+    counts) as calling ``check_motion(path[m], path[m + 1])`` for ``m = 0, 1, …`` and stopping
+    at the first rejected motion; it returns how many motions were accepted
+    (``len(path) - 1``: all).  A checker with compiled motion checks (e.g. the ``World``'s
+    fast path) saves a Python call per motion; planners that check chains (ERTC's
+    micro-experiences) use it when the motion validator has it.
+    """
+
+    def valid_prefix(self, path: NDArray[np.float64]) -> int:
+        """Number of leading motions of ``path`` (k, n) that are valid."""
         ...
 
 
@@ -156,11 +176,13 @@ class CountingChecker:
     """
 
     # Plain int attributes, not a CheckCounts: this is on every planner's hot path.
-    __slots__ = ("_is_valid", "_check_motion", "states", "motions")
+    __slots__ = ("_is_valid", "_check_motion", "_valid_prefix", "states", "motions")
 
     def __init__(self, validity: StateValidityChecker, motion: MotionValidator) -> None:
         self._is_valid: Callable[[NDArray[np.float64]], bool] = validity.is_valid
         self._check_motion: Callable[[NDArray[np.float64], NDArray[np.float64]], bool] = motion.check_motion
+        self._valid_prefix: Callable[[NDArray[np.float64]], int] | None = (
+            motion.valid_prefix if isinstance(motion, ChainValidator) else None)
         self.states = 0
         self.motions = 0
 
@@ -173,6 +195,26 @@ class CountingChecker:
         """Forward to the wrapped motion validator, counting the call."""
         self.motions += 1
         return bool(self._check_motion(q0, q1))
+
+    def valid_prefix(self, path: NDArray[np.float64], deadline: float = math.inf) -> int:
+        """Number of leading motions of the chain ``path`` (k, n) that are valid, stopping at
+        the first invalid one; each motion checked is counted as a `check_motion` call.
+
+        One call to the motion validator's own ``valid_prefix`` when it has one
+        (`ChainValidator`); otherwise `check_motion` motion by motion, stopping (with the
+        motions accepted so far) once ``time.perf_counter()`` reaches ``deadline``, so an
+        expensive checker keeps a planner's time limit.
+        """
+        last = len(path) - 1
+        if self._valid_prefix is not None:
+            accepted = int(self._valid_prefix(path))
+            self.motions += accepted if accepted == last else accepted + 1
+            return accepted
+        clock = time.perf_counter
+        for m in range(last):
+            if clock() >= deadline or not self.check_motion(path[m], path[m + 1]):
+                return m
+        return last
 
     def counts(self) -> CheckCounts:
         """Snapshot of the counters."""

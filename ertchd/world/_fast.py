@@ -1829,25 +1829,10 @@ def grid_size(geom_limits: np.ndarray, radii: np.ndarray, resolution: float) -> 
     return 7 * (math.ceil(span / resolution) + 2)
 
 
-@njit("int64(float64[::1], float64[::1], float64[:, ::1], float64[:, ::1], int64[::1])", cache=True)
-def check_motion_fast(q0, q1, K, W, grid):
-    """Entry point of the World's motion check; counts into ``W``'s counter row.
-
-    Returns 0 (accepted) or 1 (rejected) when decided; 2: q0 or q1 outside the joint limits
-    (rejected, nothing checked); 3: not finite and 4 (BADSHAPE): not 6 values (nothing
-    counted: the caller raises); 5 (PENDING): accepted provided the ``W[0, 5]`` grid states
-    listed in ``grid`` are valid (grid size ``W[0, 6]``, evaluated states ``W[0, 7]``: the
-    caller asks PyBullet and counts ``covered``); 6 (GRID_FULL): ``grid`` is too short
-    (nothing counted).  The grid is that of :meth:`ertchd.world.World.motion_steps` (same
-    formula: Σ|Δq_i| r_i / resolution, the radii and resolution from the parameter row), and
-    :func:`check_motion_grid` checks it.  The signature is fixed: other argument types raise
-    TypeError, which the World answers by converting the inputs.
-    """
-    if q0.shape[0] != 6 or q1.shape[0] != 6:
-        return BADSHAPE
-    for i in range(6):
-        if not (math.isfinite(q0[i]) and math.isfinite(q1[i])):
-            return NONFINITE
+@njit(cache=True)
+def _motion_checked(q0, q1, K, W, grid):
+    """One motion of finite 6-vectors, counted: the codes of :func:`check_motion_fast` from 0
+    (accepted) to 6 (GRID_FULL), without the input checks."""
     (elem_f, elem_i, n_robot, chain_f, chain_i, pairs, params, limits, body_w, pair_w, tabs,
      boxes, group_f, group_i) = _unpack(K)
     c = W[_W_COUNT]
@@ -1877,6 +1862,55 @@ def check_motion_fast(q0, q1, K, W, grid):
     c[_C_N] = n
     c[_C_EVAL] = evaluated
     return PENDING
+
+
+@njit("int64(float64[::1], float64[::1], float64[:, ::1], float64[:, ::1], int64[::1])", cache=True)
+def check_motion_fast(q0, q1, K, W, grid):
+    """Entry point of the World's motion check; counts into ``W``'s counter row.
+
+    Returns 0 (accepted) or 1 (rejected) when decided; 2: q0 or q1 outside the joint limits
+    (rejected, nothing checked); 3: not finite and 4 (BADSHAPE): not 6 values (nothing
+    counted: the caller raises); 5 (PENDING): accepted provided the ``W[0, 5]`` grid states
+    listed in ``grid`` are valid (grid size ``W[0, 6]``, evaluated states ``W[0, 7]``: the
+    caller asks PyBullet and counts ``covered``); 6 (GRID_FULL): ``grid`` is too short
+    (nothing counted).  The grid is that of :meth:`ertchd.world.World.motion_steps` (same
+    formula: Σ|Δq_i| r_i / resolution, the radii and resolution from the parameter row), and
+    :func:`check_motion_grid` checks it.  The signature is fixed: other argument types raise
+    TypeError, which the World answers by converting the inputs.
+    """
+    if q0.shape[0] != 6 or q1.shape[0] != 6:
+        return BADSHAPE
+    for i in range(6):
+        if not (math.isfinite(q0[i]) and math.isfinite(q1[i])):
+            return NONFINITE
+    return _motion_checked(q0, q1, K, W, grid)
+
+
+@njit("int64(float64[:, ::1], int64, float64[:, ::1], float64[:, ::1], int64[::1])", cache=True)
+def check_chain_fast(path, start, K, W, grid):
+    """Entry point of the World's chain check: the motions ``path[m] → path[m + 1]`` for
+    ``m = start, start + 1, …`` in turn, each exactly as :func:`check_motion_fast` checks and
+    counts it, stopping at the first that is not accepted outright.
+
+    Returns ``(m << 3) | code``: code 0 with ``m = len(path) − 1`` when every motion from
+    ``start`` on is accepted; otherwise ``m`` is the motion that stopped the chain and code
+    that motion's answer (1 rejected, 2 outside the joint limits, 5 PENDING, 6 GRID_FULL;
+    see :func:`check_motion_fast`; the caller resolves 5 and 6 and goes on from ``m + 1``).
+    3 (NONFINITE, ``m`` = 0) or 4 (BADSHAPE) when the path is not finite or not (k, 6):
+    nothing is counted then.  One call replaces a Python call per motion.
+    """
+    if path.shape[1] != 6:
+        return BADSHAPE
+    for r in range(path.shape[0]):
+        for i in range(6):
+            if not math.isfinite(path[r, i]):
+                return NONFINITE
+    last = path.shape[0] - 1
+    for m in range(start, last):
+        code = _motion_checked(path[m], path[m + 1], K, W, grid)
+        if code != 0:
+            return (m << 3) | code
+    return last << 3
 
 
 _COMPILE_SECONDS: float | None = None

@@ -262,6 +262,7 @@ class World:
         self._classify_one = _fast.classify_one
         self._classify_batch = _fast.classify_batch
         self._motion = _fast.check_motion_fast
+        self._chain = _fast.check_chain_fast
         self._no_motion = np.zeros(6)
 
     def _disable_fast(self, reason: str) -> None:
@@ -567,6 +568,53 @@ class World:
         self._validate_q(q1)
         raise AssertionError(f"motion entry point returned {code} for valid input")  # pragma: no cover
 
+    def valid_prefix(self, path: np.ndarray) -> int:
+        """Number of leading motions of the chain ``path[0] → path[1] → …`` that
+        :meth:`check_motion` accepts, stopping at the first it rejects (``len(path) − 1``:
+        all of them).
+
+        The same checks, answers and counts as calling :meth:`check_motion` on each motion in
+        turn (``path[0]`` is assumed valid, as there); the fast path checks the whole chain in
+        one compiled call (:func:`._fast.check_chain_fast`), returning to Python only for
+        states PyBullet must decide.
+
+        Parameters
+        ----------
+        path : array_like, shape (k, 6)
+            k ≥ 1 configurations.
+
+        Raises
+        ------
+        ConfigurationError
+            When ``path`` is not (k, 6) with k ≥ 1 or holds NaN/inf (nothing is checked then).
+        """
+        path = np.ascontiguousarray(path, dtype=np.float64)
+        if path.ndim != 2 or path.shape[1] != 6 or len(path) < 1:
+            raise ConfigurationError(f"path must have shape (k, 6), got {path.shape}")
+        last = len(path) - 1
+        if self._F is None:
+            if not np.all(np.isfinite(path)):
+                raise ConfigurationError(f"path contains NaN/inf: {path}")
+            for m in range(last):
+                if not self.check_motion(path[m], path[m + 1]):
+                    return m
+            return last
+        m = 0
+        while m < last:
+            result = self._chain(path, m, self._F, self._W, self._grid)
+            m, code = result >> 3, result & 7
+            if code == 0:  # accepted up to the end
+                return last
+            if code <= 2:  # rejected, or outside the joint limits
+                return m
+            if code <= 4:  # not finite (3) or not 6 values (4; excluded above)
+                raise ConfigurationError(f"path contains NaN/inf: {path}")
+            # PENDING or GRID_FULL: this motion's rest is for PyBullet / a larger grid
+            if not self._check_motion_rest(path[m], path[m + 1], code):
+                return m
+            m += 1
+        return last
+
     def check_path(self, path: np.ndarray) -> bool:
         """True when every waypoint and every segment of ``path`` (k, 6) is valid."""
         path = np.asarray(path, dtype=float)
@@ -574,7 +622,7 @@ class World:
             raise ConfigurationError(f"path must have shape (k, 6), got {path.shape}")
         if not self.is_valid(path[0]):
             return False
-        return all(self.check_motion(a, b) for a, b in zip(path[:-1], path[1:], strict=True))
+        return self.valid_prefix(path) == len(path) - 1
 
     def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """World poses (4×4) of every robot link (and the held object) at q."""
