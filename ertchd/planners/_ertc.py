@@ -11,6 +11,7 @@ import time
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ._base import Outcome, Planner
@@ -119,6 +120,52 @@ def _database_arrays(
     return paths, ends[0], ends[1]
 
 
+# Signature-typed, so numba compiles (or loads from its cache) at import, never inside a
+# timed solve.
+@njit("int64(float64[::1], int64, float64)", cache=True, nogil=True)
+def _weighted_pick(weight: NDArray[np.float64], n: int, u: float) -> int:
+    """``searchsorted(cumsum(weight[:n]), u * total, side="right")``, capped at ``n - 1``.
+
+    The same sums in the same order as numpy's sequential ``cumsum``, so the same index,
+    without allocating the cumulative sums on every pick.
+    """
+    total = 0.0
+    for i in range(n):
+        total += weight[i]
+    target = u * total
+    acc = 0.0
+    for i in range(n):
+        acc += weight[i]
+        if acc > target:
+            return i
+    return n - 1
+
+
+@njit("float64[:, ::1](float64[:, ::1], int64, int64, float64[::1], float64[::1], float64[::1])",
+      cache=True, nogil=True)
+def _morph_segment(exp: NDArray[np.float64], a_i: int, a_t: int, q_i: NDArray[np.float64],
+                   lin: NDArray[np.float64], q_t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``s_k = e'[a_i ± k] + (q_i - e'[a_i]) + (k / (span - 1)) lin``, k = 0..span-1, with
+    ``s_0 = q_i`` and ``s_{span-1} = q_t`` set exactly; shape (span, n).
+
+    Element by element the same operations as the numpy expression
+    ``ref + b[None, :] + t * lin[None, :]`` (so the same values), in one allocation.
+    """
+    span = abs(a_t - a_i) + 1
+    step = 1 if a_t > a_i else -1
+    n = exp.shape[1]
+    out = np.empty((span, n))
+    for k in range(span):
+        t = k / (span - 1)
+        r = a_i + step * k
+        for j in range(n):
+            out[k, j] = (exp[r, j] + (q_i[j] - exp[a_i, j])) + t * lin[j]
+    for j in range(n):
+        out[0, j] = q_i[j]
+        out[span - 1, j] = q_t[j]
+    return out
+
+
 class _ExperienceTree(NodeBuffer):
     """Tree of ERTC: nodes carry a phase, a selection count and the segment reaching them."""
 
@@ -164,9 +211,7 @@ class _ExperienceTree(NodeBuffer):
         n = self.size
         if n == 1:
             return 0
-        cdf = np.cumsum(self.weight[:n])
-        i = int(np.searchsorted(cdf, rng.random() * cdf[-1], side="right"))
-        return min(i, n - 1)
+        return _weighted_pick(self.weight, n, rng.random())
 
 
 class ERTC(Planner):
@@ -262,18 +307,35 @@ class ERTC(Planner):
 
     def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
                deadline: float) -> Outcome:
-        space = problem.space
-        db = _database_arrays(self.database, space.dim)
+        db = _database_arrays(self.database, problem.space.dim)
         if isinstance(db, str):
             return Outcome(PlanStatus.INVALID_INPUT, message=db)
-        paths, starts, goals = db
+        exp, info = self._mapped_experience(problem, *db)
+        # --- 2. the mapped experience as is
+        mapped_ok = self._check_mapped(exp, info["max_inc"], checker, deadline)
+        if mapped_ok is None:
+            return Outcome(PlanStatus.TIMEOUT, tree_sizes=(1, 1), info=info,
+                           message="time limit reached while checking the mapped experience")
+        if mapped_ok:
+            info["mapped_returned"] = True
+            info["solved_by"] = "mapping"
+            return Outcome(PlanStatus.EXACT, path=exp.copy(), tree_sizes=(1, 1),
+                           message="mapped experience is valid", info=info)
+        # --- 3.-5. two experience trees
+        return self._grow_trees(problem, exp, info, checker, rng, deadline)
+
+    def _mapped_experience(self, problem: Problem, paths: NDArray[np.float64],
+                           starts: NDArray[np.float64], goals: NDArray[np.float64]
+                           ) -> tuple[NDArray[np.float64], dict[str, Any]]:
+        """Steps 1-2a: the selected experience mapped onto the query and clipped, shape
+        (N, n), and the result's ``info`` (selection, micro-experience bounds)."""
+        space = problem.space
         idx, rev, cost = select_experience(starts, goals, problem.start, problem.goal)
         raw = paths[idx][::-1] if rev else paths[idx]
         exp = space.clip(map_experience(raw, problem.start, problem.goal))
         exp[0] = problem.start
         exp[-1] = problem.goal
-        n_pts = exp.shape[0]
-        last = n_pts - 1
+        last = exp.shape[0] - 1
         min_inc = max(int(self.min_frac * last), 1)
         max_inc = max(int(self.max_frac * last), min_inc + 1)
         info: dict[str, Any] = {
@@ -286,47 +348,38 @@ class ERTC(Planner):
             "max_inc": max_inc,
             "solved_by": None,
         }
-        clock = time.perf_counter
+        return exp, info
 
-        # --- 2. the mapped experience as is -------------------------------------------
-        # in chains of max_inc motions (a micro-experience's length), the clock read between
-        mapped_ok = True
-        for k in range(0, last, max_inc):
-            if clock() >= deadline:
-                return Outcome(
-                    PlanStatus.TIMEOUT,
-                    tree_sizes=(1, 1),
-                    message="time limit reached while checking the mapped experience",
-                    info=info,
-                )
+    @staticmethod
+    def _check_mapped(exp: NDArray[np.float64], max_inc: int, checker: CountingChecker,
+                      deadline: float) -> bool | None:
+        """Step 2b: whether every motion of the mapped experience is valid (None: the time
+        ran out first), checked in chains of ``max_inc`` motions (a micro-experience's
+        length) with the clock read between."""
+        for k in range(0, exp.shape[0] - 1, max_inc):
+            if time.perf_counter() >= deadline:
+                return None
             chain = exp[k : k + max_inc + 1]
             if checker.valid_prefix(chain, deadline) < len(chain) - 1:
-                mapped_ok = False
-                break
-        if mapped_ok:
-            info["mapped_returned"] = True
-            info["solved_by"] = "mapping"
-            return Outcome(
-                PlanStatus.EXACT,
-                path=exp.copy(),
-                tree_sizes=(1, 1),
-                message="mapped experience is valid",
-                info=info,
-            )
+                return False
+        return True
 
-        # --- 3.-5. two experience trees -----------------------------------------------
-        n = space.dim
+    def _grow_trees(self, problem: Problem, exp: NDArray[np.float64], info: dict[str, Any],
+                    checker: CountingChecker, rng: np.random.Generator,
+                    deadline: float) -> Outcome:
+        """Steps 3-6: grow the start and goal trees in turn until they connect (or a tree
+        reaches the other root) or the time runs out."""
+        n, last = problem.space.dim, exp.shape[0] - 1
         t_start = _ExperienceTree(n)
         t_start.add_node(problem.start, -1, 0, None)
         t_goal = _ExperienceTree(n)
         t_goal.add_node(problem.goal, -1, last, None)
-        seg_ctx = _SegmentContext(exp, space, checker, deadline, self.radius / max(last, 1),
-                                  min_inc, max_inc)
-
+        seg_ctx = _SegmentContext(exp, problem.space, checker, deadline,
+                                  self.radius / max(last, 1), info["min_inc"], info["max_inc"])
         start_turn = False
         iterations = 0
         s_node = g_node = -1
-        while clock() < deadline:
+        while time.perf_counter() < deadline:
             iterations += 1
             start_turn = not start_turn
             tree, other = (t_start, t_goal) if start_turn else (t_goal, t_start)
@@ -347,23 +400,11 @@ class ERTC(Planner):
         sizes = (t_start.size, t_goal.size)
         info["trees"] = [t_start.snapshot(), t_goal.snapshot()]  # (nodes (k, n), parents (k,))
         if info["solved_by"] is None:
-            return Outcome(
-                PlanStatus.TIMEOUT,
-                tree_sizes=sizes,
-                iterations=iterations,
-                message="time limit reached without connecting the trees",
-                info=info,
-            )
-        path = _assemble(t_start, s_node, t_goal, g_node)
-        return Outcome(
-            PlanStatus.EXACT,
-            path=path,
-            tree_sizes=sizes,
-            iterations=iterations,
-            message=f"solution found ({info['solved_by']})",
-            info=info,
-        )
-
+            return Outcome(PlanStatus.TIMEOUT, tree_sizes=sizes, iterations=iterations,
+                           message="time limit reached without connecting the trees", info=info)
+        return Outcome(PlanStatus.EXACT, path=_assemble(t_start, s_node, t_goal, g_node),
+                       tree_sizes=sizes, iterations=iterations,
+                       message=f"solution found ({info['solved_by']})", info=info)
 
     def _extend_tree(self, tree: _ExperienceTree, other: _ExperienceTree, start_turn: bool,
                      seg_ctx: _SegmentContext, rng: np.random.Generator) -> tuple[int, bool]:
@@ -422,23 +463,10 @@ class _SegmentContext:
         self.exp = exp
         self.min_inc = min_inc
         self.max_inc = max_inc
-        self._ramps: dict[int, NDArray[np.float64]] = {}
         self.space = space
         self.checker = checker
         self.deadline = deadline
         self.radius_per_phase = radius_per_phase
-
-    def _morph(
-        self, q_i: NDArray[np.float64], a_i: int, a_t: int, lin: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        span = abs(a_t - a_i) + 1
-        step = 1 if a_t > a_i else -1
-        ref = self.exp[a_i : a_t + step : step] if a_t + step >= 0 else self.exp[a_i::step]
-        b = q_i - self.exp[a_i]
-        t = self._ramps.get(span)
-        if t is None:  # the ramp k / (span - 1) as a column, once per length
-            t = self._ramps[span] = (np.arange(span, dtype=float) / (span - 1))[:, None]
-        return ref + b[None, :] + t * lin[None, :]
 
     def _check(self, seg: NDArray[np.float64]) -> bool:
         """Every waypoint inside the joint limits and every motion valid (one chain call)."""
@@ -454,9 +482,7 @@ class _SegmentContext:
             seg = np.vstack([q_i, q_t])
         else:
             lin = q_t - (self.exp[a_t] + (q_i - self.exp[a_i]))
-            seg = self._morph(q_i, a_i, a_t, lin)
-            seg[0] = q_i
-            seg[-1] = q_t
+            seg = _morph_segment(self.exp, a_i, a_t, q_i, lin, q_t)
         return seg if self._check(seg) else None
 
     def explore(
@@ -468,9 +494,7 @@ class _SegmentContext:
         q_t = self.space.sample_uniform_near(rng, x, (span - 1) * self.radius_per_phase)
         if not self.checker.is_valid(q_t):
             return None
-        seg = self._morph(q_i, a_i, a_t, q_t - x)
-        seg[0] = q_i
-        seg[-1] = q_t
+        seg = _morph_segment(self.exp, a_i, a_t, q_i, q_t - x, q_t)
         return seg if self._check(seg) else None
 
 
