@@ -52,8 +52,7 @@ from ertchd.robot import JOINT_LIMITS, branch_labels, ik_batch
 from ertchd.tasks._def import TaskDef, Via, tcp_pose
 from ertchd.tasks._problems import HOME, PROBLEM_FAMILY, UnreachableError, choose_start_goal
 from ertchd.tasks._registry import get_task
-from ertchd.world import BaseIntersectionError, SceneSpec, SceneSpecError, World
-from ertchd.world._spec import _vec
+from ertchd.world import BaseIntersectionError, SceneSpec, SceneSpecError, World, spec_vector
 
 TARGETS_KEY = "targets"
 """Key of the targets' start/goal poses in a scene file's ``meta``."""
@@ -98,8 +97,8 @@ def _via_from_dict(d: Any, where: str) -> Via:
         raise SceneSpecError(f"{where} is missing {', '.join(missing)}{hint}")
     if not isinstance(d["attached"], bool):
         raise SceneSpecError(f"{where}.attached must be true or false, got {d['attached']!r}")
-    pos = _vec(d["position"], 3, f"{where}.position")
-    pitch, yaw = (_vec(d[k], 1, f"{where}.{k}")[0] for k in ("pitch", "yaw"))
+    pos = spec_vector(d["position"], 3, f"{where}.position")
+    pitch, yaw = (spec_vector(d[k], 1, f"{where}.{k}")[0] for k in ("pitch", "yaw"))
     return Via(pos, pitch, yaw, d["attached"])
 
 

@@ -5,7 +5,15 @@ The tasks built from these scenes, and the problems posed in them, are :mod:`ert
 
 from ertchd.world._planning import planner_problem
 from ertchd.world._render import render_scene
-from ertchd.world._spec import HeldObject, SceneSpec, SceneSpecError, Shape, box, cylinder
+from ertchd.world._spec import (
+    HeldObject,
+    SceneSpec,
+    SceneSpecError,
+    Shape,
+    box,
+    cylinder,
+    spec_vector,
+)
 from ertchd.world._world import (
     BaseIntersectionError,
     ConfigurationError,
@@ -28,4 +36,5 @@ __all__ = [
     "held_object_clearance",
     "planner_problem",
     "render_scene",
+    "spec_vector",
 ]

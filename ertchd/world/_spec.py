@@ -23,7 +23,27 @@ class SceneSpecError(ValueError):
     """A scene description is malformed (the message names the field)."""
 
 
-def _vec(value: Any, n: int, what: str) -> tuple[float, ...]:
+def spec_vector(value: Any, n: int, what: str) -> tuple[float, ...]:
+    """``n`` finite numbers of a scene description, e.g. a position or a quaternion.
+
+    Parameters
+    ----------
+    value : array_like, shape (n,)
+        Anything numpy reads as ``n`` floats (a list from JSON, a tuple, an array).
+    n : int
+        How many numbers are expected.
+    what : str
+        The field, for the message (e.g. ``"shape 'desk' size"``).
+
+    Returns
+    -------
+    tuple of float, length n
+
+    Raises
+    ------
+    SceneSpecError
+        Not numbers, the wrong count, NaN or infinity; the message names ``what``.
+    """
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -55,13 +75,13 @@ class Shape:
         if self.kind not in ("box", "cylinder"):
             raise SceneSpecError(f"shape {self.name!r}: unknown kind {self.kind!r} "
                                  "(use 'box' or 'cylinder')")
-        object.__setattr__(self, "size", _vec(self.size, 3, f"shape {self.name!r} size"))
-        object.__setattr__(self, "position", _vec(self.position, 3, f"shape {self.name!r} position"))
-        q = np.asarray(_vec(self.quaternion_xyzw, 4, f"shape {self.name!r} quaternion_xyzw"))
+        object.__setattr__(self, "size", spec_vector(self.size, 3, f"shape {self.name!r} size"))
+        object.__setattr__(self, "position", spec_vector(self.position, 3, f"shape {self.name!r} position"))
+        q = np.asarray(spec_vector(self.quaternion_xyzw, 4, f"shape {self.name!r} quaternion_xyzw"))
         if abs(np.linalg.norm(q) - 1.0) > 1e-6:
             raise SceneSpecError(f"shape {self.name!r}: quaternion_xyzw is not unit length")
         object.__setattr__(self, "quaternion_xyzw", tuple(float(x) for x in q))
-        object.__setattr__(self, "rgba", _vec(self.rgba, 4, f"shape {self.name!r} rgba"))
+        object.__setattr__(self, "rgba", spec_vector(self.rgba, 4, f"shape {self.name!r} rgba"))
         object.__setattr__(self, "tags", tuple(self.tags))
         dims = self.size[:3] if self.kind == "box" else self.size[:2]
         if min(dims) <= 0:
@@ -142,7 +162,7 @@ class SceneSpec:
 
     def moved(self, offset: np.ndarray) -> SceneSpec:
         """The scene with every movable shape displaced by ``offset`` (3,) in m."""
-        offset = np.asarray(_vec(offset, 3, "offset"))
+        offset = np.asarray(spec_vector(offset, 3, "offset"))
         return replace(self, shapes=tuple(s.moved(offset) if s.movable else s for s in self.shapes),
                        offset=tuple(np.asarray(self.offset) + offset))
 
