@@ -278,93 +278,12 @@ class ExperienceDatabase:
             limits (:data:`LIMIT_TOLERANCE`), or content that differs from the header's hash.
         """
         src = Path(path)
-        if not src.is_file():
-            raise FileNotFoundError(f"experience database {src} does not exist")
-        try:
-            kv = pl.read_parquet_metadata(src)
-            df = pl.read_parquet(src)
-        except Exception as exc:  # polars raises several error types for bad files
-            raise ExperienceDatabaseError(
-                f"{src} is not a readable Parquet file ({type(exc).__name__}: {exc})"
-            ) from exc
-        if METADATA_KEY not in kv:
-            raise ExperienceDatabaseError(
-                f"{src} is not an ertchd experience database (no {METADATA_KEY!r} metadata)"
-            )
-        try:
-            header = json.loads(kv[METADATA_KEY])
-            version = header["format_version"]
-            robot = header["robot"]
-            m, n_pts, dof = header["n_experiences"], header["n_points"], header["dof"]
-        except (ValueError, KeyError, TypeError) as exc:
-            raise ExperienceDatabaseError(f"{src}: corrupt database header ({exc})") from exc
-        if version != FORMAT_VERSION:
-            raise ExperienceDatabaseError(
-                f"{src}: format version {version!r} is not supported "
-                f"(this code reads version {FORMAT_VERSION})"
-            )
-        if expected_robot is not None and robot != expected_robot:
-            raise ExperienceDatabaseError(
-                f"{src}: database is for robot {robot!r}, expected {expected_robot!r}"
-            )
-        for name, v in (("n_experiences", m), ("n_points", n_pts), ("dof", dof)):
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ExperienceDatabaseError(f"{src}: corrupt database header ({name} = {v!r})")
-        if m < 1:
-            raise ExperienceDatabaseError(f"{src}: the database holds no experiences (header: "
-                                          f"n_experiences = {m}); rebuild it")
-        if n_pts < 2:
-            raise ExperienceDatabaseError(f"{src}: header n_points = {n_pts}; a path needs >= 2 waypoints")
-        limits = _robot_limits(str(robot))
-        if limits is not None and dof != limits.shape[0]:
-            raise ExperienceDatabaseError(
-                f"{src}: header dof = {dof}, but robot {robot!r} has {limits.shape[0]} joints"
-            )
-        need = ("source", "task", "channel", "seed", "start", "goal", "path")
-        missing = [c for c in need if c not in df.columns]
-        if missing:
-            raise ExperienceDatabaseError(f"{src}: missing column(s) {missing}")
-        if df.height != m:
-            raise ExperienceDatabaseError(
-                f"{src}: {df.height} rows but the header says {m} experiences"
-            )
-        arrays = {}
-        for col, shape in (("path", (m, n_pts, dof)), ("start", (m, dof)), ("goal", (m, dof))):
-            try:
-                a = np.asarray(df[col].to_numpy(), dtype=float)
-            except (ValueError, TypeError, pl.exceptions.PolarsError) as exc:
-                raise ExperienceDatabaseError(
-                    f"{src}: column {col!r} is not a numeric array ({exc})"
-                ) from exc
-            if a.shape != shape:
-                raise ExperienceDatabaseError(
-                    f"{src}: column {col!r} has shape {a.shape}, the header says {shape}"
-                )
-            arrays[col] = a
-        for col, a in arrays.items():
-            if not np.all(np.isfinite(a)):
-                raise ExperienceDatabaseError(f"{src}: column {col!r} holds NaN or infinite values "
-                                              "(corrupt file)")
-            if limits is not None:
-                lo, hi = limits[:, 0] - LIMIT_TOLERANCE, limits[:, 1] + LIMIT_TOLERANCE
-                out = (a < lo) | (a > hi)
-                if out.any():
-                    where = np.argwhere(out)[0]
-                    joint = int(where[-1])
-                    raise ExperienceDatabaseError(
-                        f"{src}: column {col!r}, experience {int(where[0])}: joint {joint + 1} = "
-                        f"{float(a[tuple(where)])!r} rad is outside {robot}'s limits [{limits[joint, 0]}, "
-                        f"{limits[joint, 1]}] ({int(out.sum())} value(s) out; corrupt file?)"
-                    )
+        header, df = _read_file(src)
+        robot, m, n_pts, dof, limits = _check_header(src, header, expected_robot)
+        arrays = _read_arrays(src, df, (m, n_pts, dof))
+        _check_values(src, arrays, robot, limits)
         labels = [df[c].to_list() for c in ("source", "task", "channel", "seed")]
-        stored = header.get("content_sha256")
-        if stored is not None:
-            actual = content_hash(arrays["path"], arrays["start"], arrays["goal"], *labels)
-            if actual != stored:
-                raise ExperienceDatabaseError(
-                    f"{src}: content does not match the header's hash (sha256 {actual[:12]}... vs "
-                    f"{str(stored)[:12]}...): the file is corrupt; rebuild it"
-                )
+        _check_content_hash(src, header, arrays, labels)
         try:
             return cls(
                 arrays["path"],
@@ -380,3 +299,205 @@ class ExperienceDatabase:
             )
         except ValueError as exc:
             raise ExperienceDatabaseError(f"{src}: {exc}") from exc
+
+
+_COLUMNS = ("source", "task", "channel", "seed", "start", "goal", "path")
+"""Columns of a database file, in the order :meth:`ExperienceDatabase.to_frame` writes them."""
+
+
+def _read_file(src: Path) -> tuple[Any, pl.DataFrame]:
+    """The header (parsed JSON) and the rows of a database file, unchecked beyond that.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    ExperienceDatabaseError
+        Not a readable Parquet file, no :data:`METADATA_KEY` metadata, or a header that is not
+        JSON.
+    """
+    if not src.is_file():
+        raise FileNotFoundError(f"experience database {src} does not exist")
+    try:
+        kv = pl.read_parquet_metadata(src)
+        df = pl.read_parquet(src)
+    except Exception as exc:  # polars raises several error types for bad files
+        raise ExperienceDatabaseError(
+            f"{src} is not a readable Parquet file ({type(exc).__name__}: {exc})"
+        ) from exc
+    if METADATA_KEY not in kv:
+        raise ExperienceDatabaseError(
+            f"{src} is not an ertchd experience database (no {METADATA_KEY!r} metadata)"
+        )
+    try:
+        header = json.loads(kv[METADATA_KEY])
+    except ValueError as exc:
+        raise ExperienceDatabaseError(f"{src}: corrupt database header ({exc})") from exc
+    return header, df
+
+
+def _check_header(
+    src: Path, header: Any, expected_robot: str | None
+) -> tuple[Any, int, int, int, NDArray[np.float64] | None]:
+    """The robot, shape ``(m, n_points, dof)`` and joint limits a database header declares.
+
+    Checks, in order: the fields exist, the format version, the robot (unless
+    ``expected_robot`` is None), the counts are ints, at least one experience, at least two
+    waypoints, and the robot's joint count when the robot is known (:func:`_robot_limits`).
+
+    Returns
+    -------
+    robot : object
+        The header's robot (a str in files :meth:`ExperienceDatabase.save` wrote).
+    m, n_points, dof : int
+    limits : ndarray, shape (dof, 2), or None
+        The robot's joint limits; None for a robot this package does not know.
+
+    Raises
+    ------
+    ExperienceDatabaseError
+        The first check that fails, naming the header field.
+    """
+    try:
+        version = header["format_version"]
+        robot = header["robot"]
+        m, n_pts, dof = header["n_experiences"], header["n_points"], header["dof"]
+    except (KeyError, TypeError) as exc:
+        raise ExperienceDatabaseError(f"{src}: corrupt database header ({exc})") from exc
+    if version != FORMAT_VERSION:
+        raise ExperienceDatabaseError(
+            f"{src}: format version {version!r} is not supported "
+            f"(this code reads version {FORMAT_VERSION})"
+        )
+    if expected_robot is not None and robot != expected_robot:
+        raise ExperienceDatabaseError(
+            f"{src}: database is for robot {robot!r}, expected {expected_robot!r}"
+        )
+    for name, v in (("n_experiences", m), ("n_points", n_pts), ("dof", dof)):
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ExperienceDatabaseError(f"{src}: corrupt database header ({name} = {v!r})")
+    if m < 1:
+        raise ExperienceDatabaseError(f"{src}: the database holds no experiences (header: "
+                                      f"n_experiences = {m}); rebuild it")
+    if n_pts < 2:
+        raise ExperienceDatabaseError(f"{src}: header n_points = {n_pts}; a path needs >= 2 waypoints")
+    limits = _robot_limits(str(robot))
+    if limits is not None and dof != limits.shape[0]:
+        raise ExperienceDatabaseError(
+            f"{src}: header dof = {dof}, but robot {robot!r} has {limits.shape[0]} joints"
+        )
+    return robot, m, n_pts, dof, limits
+
+
+def _read_arrays(
+    src: Path, df: pl.DataFrame, shape: tuple[int, int, int]
+) -> dict[str, NDArray[np.float64]]:
+    """The ``path`` (m, n_points, dof), ``start`` and ``goal`` (m, dof) columns as float arrays.
+
+    Parameters
+    ----------
+    src : Path
+        The file, for the messages.
+    df : polars.DataFrame
+        Its rows.
+    shape : tuple of int
+        ``(m, n_points, dof)`` from the header.
+
+    Raises
+    ------
+    ExperienceDatabaseError
+        A missing column, a row count other than ``m``, a column that is not a numeric array
+        or whose shape differs from the header's.
+    """
+    m, n_pts, dof = shape
+    missing = [c for c in _COLUMNS if c not in df.columns]
+    if missing:
+        raise ExperienceDatabaseError(f"{src}: missing column(s) {missing}")
+    if df.height != m:
+        raise ExperienceDatabaseError(
+            f"{src}: {df.height} rows but the header says {m} experiences"
+        )
+    arrays = {}
+    for col, want in (("path", (m, n_pts, dof)), ("start", (m, dof)), ("goal", (m, dof))):
+        try:
+            a = np.asarray(df[col].to_numpy(), dtype=float)
+        except (ValueError, TypeError, pl.exceptions.PolarsError) as exc:
+            raise ExperienceDatabaseError(
+                f"{src}: column {col!r} is not a numeric array ({exc})"
+            ) from exc
+        if a.shape != want:
+            raise ExperienceDatabaseError(
+                f"{src}: column {col!r} has shape {a.shape}, the header says {want}"
+            )
+        arrays[col] = a
+    return arrays
+
+
+def _check_values(src: Path, arrays: Mapping[str, NDArray[np.float64]], robot: Any,
+                  limits: NDArray[np.float64] | None) -> None:
+    """Refuse non-finite values, and values outside ``limits`` (:data:`LIMIT_TOLERANCE`).
+
+    Parameters
+    ----------
+    src : Path
+        The file, for the messages.
+    arrays : mapping of str to ndarray, each shape (..., dof)
+        The columns, checked in order.
+    robot : object
+        The header's robot, for the message.
+    limits : ndarray, shape (dof, 2), or None
+        Joint limits; None skips the range check.
+
+    Raises
+    ------
+    ExperienceDatabaseError
+        Naming the column and, for a value out of range, the experience, joint and value.
+    """
+    for col, a in arrays.items():
+        if not np.all(np.isfinite(a)):
+            raise ExperienceDatabaseError(f"{src}: column {col!r} holds NaN or infinite values "
+                                          "(corrupt file)")
+        if limits is not None:
+            lo, hi = limits[:, 0] - LIMIT_TOLERANCE, limits[:, 1] + LIMIT_TOLERANCE
+            out = (a < lo) | (a > hi)
+            if out.any():
+                where = np.argwhere(out)[0]
+                joint = int(where[-1])
+                raise ExperienceDatabaseError(
+                    f"{src}: column {col!r}, experience {int(where[0])}: joint {joint + 1} = "
+                    f"{float(a[tuple(where)])!r} rad is outside {robot}'s limits [{limits[joint, 0]}, "
+                    f"{limits[joint, 1]}] ({int(out.sum())} value(s) out; corrupt file?)"
+                )
+
+
+def _check_content_hash(src: Path, header: Mapping[str, Any],
+                        arrays: Mapping[str, NDArray[np.float64]], labels: Sequence[list[Any]]) -> None:
+    """Refuse content whose :func:`content_hash` differs from the header's ``content_sha256``.
+
+    A header without the hash (files written before it existed) passes.
+
+    Parameters
+    ----------
+    src : Path
+        The file, for the message.
+    header : mapping
+        The parsed header.
+    arrays : mapping of str to ndarray
+        ``path`` (m, N, dof), ``start`` and ``goal`` (m, dof).
+    labels : sequence of list
+        The ``source``, ``task``, ``channel`` and ``seed`` columns.
+
+    Raises
+    ------
+    ExperienceDatabaseError
+        The hashes differ (the file is corrupt).
+    """
+    stored = header.get("content_sha256")
+    if stored is None:
+        return
+    actual = content_hash(arrays["path"], arrays["start"], arrays["goal"], *labels)
+    if actual != stored:
+        raise ExperienceDatabaseError(
+            f"{src}: content does not match the header's hash (sha256 {actual[:12]}... vs "
+            f"{str(stored)[:12]}...): the file is corrupt; rebuild it"
+        )
