@@ -20,7 +20,7 @@ database of 100 experiences, all of them usable.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -200,6 +200,129 @@ def _candidates(
     return rows
 
 
+def _check_draw_box(
+    d: int, start_mean: ArrayLike, goal_mean: ArrayLike, start_spread: ArrayLike,
+    goal_spread: ArrayLike,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The means and half-widths of the start/goal draws as float arrays, checked.
+
+    Parameters
+    ----------
+    d : int
+        Feature variables of the DMPs.
+    start_mean, goal_mean, start_spread, goal_spread : array_like, shape (d,)
+
+    Returns
+    -------
+    start_mean, goal_mean, start_spread, goal_spread : ndarray, shape (d,)
+
+    Raises
+    ------
+    ValueError
+        A shape other than ``(d,)``, NaN or infinity, or a negative half-width.
+    """
+    arrays = {name: np.asarray(v, dtype=float) for name, v in (
+        ("start_mean", start_mean), ("goal_mean", goal_mean),
+        ("start_spread", start_spread), ("goal_spread", goal_spread))}
+    for name, arr in arrays.items():
+        if arr.shape != (d,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite with shape ({d},), got {arr.shape}")
+    for name in ("start_spread", "goal_spread"):
+        if np.any(arrays[name] < 0):
+            raise ValueError(f"{name} must be >= 0 (half-widths of uniform draws), "
+                             f"got {arrays[name].tolist()}")
+    return arrays["start_mean"], arrays["goal_mean"], arrays["start_spread"], arrays["goal_spread"]
+
+
+def _poses(pose_from_feature: PoseMap, feature: NDArray[np.float64], n_points: int) -> NDArray:
+    """The TCP poses (n_points, 4, 4) of a rollout; a mapping of another shape is refused."""
+    poses = np.asarray(pose_from_feature(feature), dtype=float)
+    if poses.shape != (n_points, 4, 4):
+        raise ValueError(
+            f"pose_from_feature must return shape ({n_points}, 4, 4), got {poses.shape}"
+        )
+    return poses
+
+
+@dataclass
+class _Tally:
+    """What :func:`generate_experiences` has drawn, kept and rejected so far.
+
+    ``n_points`` waypoints and ``n_dims`` feature variables per experience, the generation
+    ``seed``; :meth:`result` is the :class:`GenerationResult` of everything so far.
+    """
+
+    n_points: int
+    n_dims: int
+    seed: Any
+    draws: int = 0
+    paths: list[NDArray[np.float64]] = field(default_factory=list)
+    features: list[NDArray[np.float64]] = field(default_factory=list)
+    starts: list[NDArray[np.float64]] = field(default_factory=list)
+    goals: list[NDArray[np.float64]] = field(default_factory=list)
+    costs: list[float] = field(default_factory=list)
+    max_jerks: list[float] = field(default_factory=list)
+    rejections: dict[str, int] = field(
+        default_factory=lambda: {"no_ik": 0, "family": 0, "jerk": 0})
+    no_ik_points: list[int] = field(default_factory=list)
+    rejected_jerks: list[float] = field(default_factory=list)
+
+    def accept(self, path: NDArray[np.float64], feature: NDArray[np.float64],
+               start: NDArray[np.float64], goal: NDArray[np.float64], cost: float,
+               max_jerk: float) -> None:
+        """Keep an experience: its path (N, dof), rollout (N, d), drawn start/goal (d,)."""
+        self.paths.append(path)
+        self.features.append(feature)
+        self.starts.append(start)
+        self.goals.append(goal)
+        self.costs.append(cost)
+        self.max_jerks.append(max_jerk)
+
+    def reject_ik(self, reason: str, point: int) -> None:
+        """Count a draw rejected for ``reason`` ("no_ik" or "family") at waypoint ``point``."""
+        self.rejections[reason] += 1
+        self.no_ik_points.append(point)
+
+    def reject_jerk(self, max_jerk: float) -> None:
+        """Count a draw rejected for its maximum jerk."""
+        self.rejections["jerk"] += 1
+        self.rejected_jerks.append(max_jerk)
+
+    def result(self) -> GenerationResult:
+        """Everything so far as arrays (a path's dof from the first path, 6 with none)."""
+        m, n_pts, d = len(self.paths), self.n_points, self.n_dims
+        dof = self.paths[0].shape[1] if self.paths else 6
+        return GenerationResult(
+            paths=np.asarray(self.paths, dtype=float).reshape(m, n_pts, dof),
+            features=np.asarray(self.features, dtype=float).reshape(m, n_pts, d),
+            start_features=np.asarray(self.starts, dtype=float).reshape(m, d),
+            goal_features=np.asarray(self.goals, dtype=float).reshape(m, d),
+            costs=np.asarray(self.costs, dtype=float),
+            max_jerks=np.asarray(self.max_jerks, dtype=float),
+            draws=self.draws,
+            rejections=dict(self.rejections),
+            no_ik_points=np.asarray(self.no_ik_points, dtype=np.int64),
+            rejected_jerks=np.asarray(self.rejected_jerks, dtype=float),
+            seed=self.seed,
+        )
+
+
+def _check_family_reachable(tally: _Tally, family: int | None) -> None:
+    """Give up when every one of at least :data:`FAMILY_PROBE_DRAWS` draws left ``family``.
+
+    Raises
+    ------
+    ExperienceGenerationError
+        With the counts so far and the partial result.
+    """
+    if tally.draws >= FAMILY_PROBE_DRAWS and tally.rejections["family"] == tally.draws:
+        res = tally.result()
+        raise ExperienceGenerationError(
+            f"no experience in IK family {family} after {tally.draws} draws: the task's "
+            f"rollouts leave that family ({res.summary()}); check the task frame and "
+            "the start/goal means, or pass family=None", res)
+
+
 def generate_experiences(
     dmps: Any,
     start_mean: ArrayLike,
@@ -273,17 +396,8 @@ def generate_experiences(
         Bad spreads or means (shape, NaN, negative), ``n < 1`` or a family outside 0..3.
     """
     d = _n_dims(dmps)
-    start_mean = np.asarray(start_mean, dtype=float)
-    goal_mean = np.asarray(goal_mean, dtype=float)
-    start_spread = np.asarray(start_spread, dtype=float)
-    goal_spread = np.asarray(goal_spread, dtype=float)
-    for name, arr in (("start_mean", start_mean), ("goal_mean", goal_mean),
-                      ("start_spread", start_spread), ("goal_spread", goal_spread)):
-        if arr.shape != (d,) or not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be finite with shape ({d},), got {arr.shape}")
-    for name, arr in (("start_spread", start_spread), ("goal_spread", goal_spread)):
-        if np.any(arr < 0):
-            raise ValueError(f"{name} must be >= 0 (half-widths of uniform draws), got {arr.tolist()}")
+    start_mean, goal_mean, start_spread, goal_spread = _check_draw_box(
+        d, start_mean, goal_mean, start_spread, goal_spread)
     if family is not None and (isinstance(family, bool) or family not in (0, 1, 2, 3)):
         raise ValueError(f"family must be a shoulder/elbow IK family 0..3 or None, got {family!r}")
     if n < 1:
@@ -293,72 +407,33 @@ def generate_experiences(
     if ik is None and ik_batch is None:
         ik = robot.ik
     rng = np.random.default_rng(seed)
-
-    paths, feats, starts, goals, costs, jerks = [], [], [], [], [], []
-    rejections = {"no_ik": 0, "family": 0, "jerk": 0}
-    no_ik_points: list[int] = []
-    rejected_jerks: list[float] = []
-    draws = 0
-
-    def result() -> GenerationResult:
-        m = len(paths)
-        dof = paths[0].shape[1] if paths else 6
-        return GenerationResult(
-            paths=np.asarray(paths, dtype=float).reshape(m, n_points, dof),
-            features=np.asarray(feats, dtype=float).reshape(m, n_points, d),
-            start_features=np.asarray(starts, dtype=float).reshape(m, d),
-            goal_features=np.asarray(goals, dtype=float).reshape(m, d),
-            costs=np.asarray(costs, dtype=float),
-            max_jerks=np.asarray(jerks, dtype=float),
-            draws=draws,
-            rejections=dict(rejections),
-            no_ik_points=np.asarray(no_ik_points, dtype=np.int64),
-            rejected_jerks=np.asarray(rejected_jerks, dtype=float),
-            seed=seed,
-        )
+    tally = _Tally(n_points=n_points, n_dims=d, seed=seed)
 
     if progress_key is not None:
         report_progress(progress_key, 0, n)
-    while len(paths) < n:
-        if draws >= max_draws:
-            res = result()
+    while len(tally.paths) < n:
+        if tally.draws >= max_draws:
+            res = tally.result()
             raise ExperienceGenerationError(
-                f"max_draws={max_draws} reached with {len(paths)}/{n} experiences: "
+                f"max_draws={max_draws} reached with {len(tally.paths)}/{n} experiences: "
                 + res.summary(),
                 res,
             )
-        draws += 1
+        tally.draws += 1
         x0 = start_mean + rng.uniform(-1.0, 1.0, d) * start_spread
         g = goal_mean + rng.uniform(-1.0, 1.0, d) * goal_spread
         feature = _rollout(dmps, x0, g, n_points)
-        poses = np.asarray(pose_from_feature(feature), dtype=float)
-        if poses.shape != (n_points, 4, 4):
-            raise ValueError(
-                f"pose_from_feature must return shape ({n_points}, 4, 4), got {poses.shape}"
-            )
+        poses = _poses(pose_from_feature, feature, n_points)
         candidates = _candidates(poses, ik, ik_batch, family)
         if isinstance(candidates, tuple):
-            reason, point = candidates
-            rejections[reason] += 1
-            no_ik_points.append(point)
-            if draws >= FAMILY_PROBE_DRAWS and rejections["family"] == draws:
-                res = result()
-                raise ExperienceGenerationError(
-                    f"no experience in IK family {family} after {draws} draws: the task's "
-                    f"rollouts leave that family ({res.summary()}); check the task frame and "
-                    "the start/goal means, or pass family=None", res)
+            tally.reject_ik(*candidates)
+            _check_family_reachable(tally, family)
             continue
         choice = select_branches(candidates, cost=cost)
         if choice.max_jerk > max_jerk:
-            rejections["jerk"] += 1
-            rejected_jerks.append(choice.max_jerk)
+            tally.reject_jerk(choice.max_jerk)
             continue
-        paths.append(choice.path)
-        feats.append(feature)
-        starts.append(x0)
-        goals.append(g)
-        costs.append(choice.cost)
-        jerks.append(choice.max_jerk)
+        tally.accept(choice.path, feature, x0, g, choice.cost, choice.max_jerk)
         if progress_key is not None:
-            report_progress(progress_key, len(paths), n)
-    return result()
+            report_progress(progress_key, len(tally.paths), n)
+    return tally.result()
