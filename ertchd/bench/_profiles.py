@@ -54,13 +54,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ertchd.bench import _profile_fields as check
 from ertchd.tasks import CONDITIONS, TASK_NAMES, TASKS
 
 __all__ = [
@@ -89,29 +89,6 @@ CONDITION2_PROBLEMS: dict[str, int] = {t: d.n_targets for t, d in TASKS.items()}
 ERTC_RADIUS = 10.0
 #: ERTC's micro-experience length bounds as fractions of the experience (paper §III-E: 5 %–10 %).
 ERTC_MIN_FRAC, ERTC_MAX_FRAC = 0.05, 0.10
-
-
-def _norm_count(value: Any, where: str) -> int | None:
-    if value is None or (isinstance(value, str) and value.lower() == "all"):
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value) or value < 1:
-        raise ValueError(
-            f"{where}: number of problems must be a positive integer, 'all' or None, got {value!r}"
-        )
-    return int(value)
-
-
-def _positive(profile: str, attr: str, value: Any) -> float:
-    """``value`` as a float if it is a finite number > 0, else a one-line `ValueError`."""
-    try:
-        if isinstance(value, bool):
-            raise TypeError
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"profile {profile!r}: {attr} must be a number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"profile {profile!r}: {attr} must be finite and > 0, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -185,90 +162,20 @@ class Profile:
     ertc_max_frac: float = ERTC_MAX_FRAC
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
+        # Every field in turn, normalised to its plain type; the first bad one raises.
+        set_, name = object.__setattr__, self.name
         for attr in ("tasks", "conditions", "planners"):
-            value = getattr(self, attr)
-            if isinstance(value, str):
-                value = (value,)
-            value = tuple(str(v) for v in value)
-            if not value:
-                raise ValueError(f"profile {self.name!r}: {attr} must not be empty")
-            if len(set(value)) != len(value):
-                raise ValueError(f"profile {self.name!r}: duplicate entries in {attr}: {list(value)}")
-            set_(self, attr, value)
-        problems = self.problems
-        if problems is None or isinstance(problems, int | float | str):
-            n = _norm_count(problems, f"profile {self.name!r}")
-            problems = {t: {c: n for c in self.conditions} for t in self.tasks}
-        norm: dict[str, dict[str, int | None]] = {}
-        for task, per_cond in dict(problems).items():
-            if task not in self.tasks:
-                raise ValueError(
-                    f"profile {self.name!r}: problems given for unknown task {task!r}; "
-                    f"tasks are {list(self.tasks)}"
-                )
-            if per_cond is None or isinstance(per_cond, int | float | str):
-                per_cond = {c: per_cond for c in self.conditions}
-            for cond in per_cond:
-                if cond not in self.conditions:
-                    raise ValueError(
-                        f"profile {self.name!r}: problems given for unknown condition "
-                        f"{cond!r}; conditions are {list(self.conditions)}"
-                    )
-            norm[task] = {c: _norm_count(v, f"profile {self.name!r} {task}/{c}") for c, v in per_cond.items()}
-        set_(self, "problems", norm)
-        if isinstance(self.repeats, bool) or int(self.repeats) != self.repeats or self.repeats < 1:
-            raise ValueError(
-                f"profile {self.name!r}: repeats must be a positive integer, got {self.repeats!r}"
-            )
-        set_(self, "repeats", int(self.repeats))
-        if (
-            isinstance(self.chunk_size, bool)
-            or int(self.chunk_size) != self.chunk_size
-            or self.chunk_size < 1
-        ):
-            raise ValueError(
-                f"profile {self.name!r}: chunk_size must be a positive integer, got {self.chunk_size!r}"
-            )
-        set_(self, "chunk_size", int(self.chunk_size))
-        for attr in ("trials_per_target", "experiences", "rrtc_experiences"):
-            v = getattr(self, attr)
-            if isinstance(v, bool) or int(v) != v or v < 1:
-                raise ValueError(f"profile {self.name!r}: {attr} must be a positive integer, got {v!r}")
-            set_(self, attr, int(v))
-        if not (math.isfinite(float(self.rrtc_time_limit)) and self.rrtc_time_limit > 0):
-            raise ValueError(f"profile {self.name!r}: rrtc_time_limit must be > 0, "
-                             f"got {self.rrtc_time_limit!r}")
-        set_(self, "rrtc_time_limit", float(self.rrtc_time_limit))
-        if self.rrtc_budget is not None:
-            if isinstance(self.rrtc_budget, bool) or not isinstance(self.rrtc_budget, (int, float)) \
-                    or not (math.isfinite(self.rrtc_budget) and self.rrtc_budget > 0):
-                raise ValueError(f"profile {self.name!r}: rrtc_budget must be > 0 seconds or null, "
-                                 f"got {self.rrtc_budget!r}")
-            set_(self, "rrtc_budget", float(self.rrtc_budget))
+            set_(self, attr, check.name_list(name, attr, getattr(self, attr)))
+        set_(self, "problems", check.problem_counts(name, self.problems, self.tasks, self.conditions))
+        for attr in ("repeats", "chunk_size", "trials_per_target", "experiences", "rrtc_experiences"):
+            set_(self, attr, check.positive_int(name, attr, getattr(self, attr)))
+        set_(self, "rrtc_time_limit", check.rrtc_time_limit(name, self.rrtc_time_limit))
+        set_(self, "rrtc_budget", check.rrtc_budget(name, self.rrtc_budget))
         for attr in ("ertc_radius", "ertc_min_frac", "ertc_max_frac"):
-            set_(self, attr, _positive(self.name, attr, getattr(self, attr)))
-        if self.ertc_max_frac > 1.0:
-            raise ValueError(f"profile {self.name!r}: ertc_max_frac must be <= 1, got {self.ertc_max_frac!r}")
-        if not self.ertc_min_frac < self.ertc_max_frac:
-            raise ValueError(
-                f"profile {self.name!r}: ertc_min_frac ({self.ertc_min_frac!r}) must be smaller than "
-                f"ertc_max_frac ({self.ertc_max_frac!r})"
-            )
-        scale = float(self.time_limit_scale)
-        if not math.isfinite(scale) or scale <= 0:
-            raise ValueError(
-                f"profile {self.name!r}: time_limit_scale must be > 0, got {self.time_limit_scale!r}"
-            )
-        set_(self, "time_limit_scale", scale)
-        limits = {str(k): float(v) for k, v in dict(self.time_limits).items()}
-        missing = [t for t in self.tasks if t not in limits]
-        if missing:
-            raise ValueError(f"profile {self.name!r}: no time limit for task(s) {missing}")
-        bad = {k: v for k, v in limits.items() if not math.isfinite(v) or v <= 0}
-        if bad:
-            raise ValueError(f"profile {self.name!r}: time limits must be finite and > 0, got {bad}")
-        set_(self, "time_limits", limits)
+            set_(self, attr, check.positive(name, attr, getattr(self, attr)))
+        check.ertc_fracs(name, self.ertc_min_frac, self.ertc_max_frac)
+        set_(self, "time_limit_scale", check.time_limit_scale(name, self.time_limit_scale))
+        set_(self, "time_limits", check.time_limits(name, self.time_limits, self.tasks))
 
     def __hash__(self) -> int:
         return hash(json.dumps(self.to_dict(), sort_keys=True))
