@@ -284,6 +284,147 @@ def _make_planner(name: str, database: Any, gmr: Any, task: str,
                              "or choose RRT-Connect") from None
 
 
+def _check_settings(tdef: Any, target: Any, time_limit: Any, seed: Any) -> tuple[int, float]:
+    """A query's target (an int index of the scene's targets), time limit (default the task's)
+    and seed (an int >= 0), checked in that order.
+
+    Returns
+    -------
+    target : int
+    limit : float
+        Seconds (:func:`~ertchd.planners.check_time_limit`).
+
+    Raises
+    ------
+    PlanQueryError
+        The first bad value, naming it.
+    """
+    if isinstance(target, bool) or not isinstance(target, int | np.integer) \
+            or not 0 <= int(target) < tdef.n_targets:
+        raise PlanQueryError(f"target {target!r}: the scene has targets 0..{tdef.n_targets - 1}")
+    try:
+        limit = check_time_limit(tdef.time_limit if time_limit is None else time_limit)
+    except ValueError as exc:
+        raise PlanQueryError(str(exc)) from None
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise PlanQueryError(f"seed must be an integer >= 0, got {seed!r}")
+    return int(target), limit
+
+
+def _parse_endpoints(start: Any, goal: Any, goal_pose: Any
+                     ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """The start (6,), and the goal (6,) or the goal pose (5,) (exactly one given), parsed;
+    configurations inside the joint limits.
+
+    Raises
+    ------
+    PlanQueryError
+        Both or neither goal given, or a malformed value (:func:`parse_vector`, joint limits).
+    """
+    q_start = parse_vector(start, 6, "start")
+    _check_joints(q_start, "start")
+    if (goal is None) == (goal_pose is None):
+        raise PlanQueryError("give exactly one of a goal configuration (--goal) and a goal pose "
+                             "(--goal-pose)")
+    pose5 = None if goal_pose is None else parse_vector(goal_pose, 5, "goal pose")
+    q_goal = None
+    if goal is not None:
+        q_goal = parse_vector(goal, 6, "goal")
+        _check_joints(q_goal, "goal")
+    return q_start, q_goal, pose5
+
+
+def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
+           q_goal: np.ndarray | None, pose5: np.ndarray | None, limit: float, seed: int,
+           fast_checker: bool, notes: list[str]) -> tuple[Any, np.ndarray, int | None, dict[str, int]]:
+    """Plan once in ``spec``: check start and goal (or solve the goal pose's IK) in the
+    planning :class:`~ertchd.world.World`, then solve with the :class:`~ertchd.world.PathAuditor`
+    re-checking the path.
+
+    Returns
+    -------
+    result : PlanResult
+        The planner's.
+    q_goal : ndarray, shape (6,)
+        The goal (the goal pose's IK solution when ``pose5`` is given).
+    goal_branch : int or None
+        That solution's IK branch; None for a goal configuration.
+    counters : dict
+        The planning World's state/motion checks during the solve (``states``, ``motions``,
+        ``fast``, ``fallback``).
+
+    Raises
+    ------
+    PlanQueryError
+        Start or goal in collision, or an unreachable goal pose (:func:`_goal_from_pose`).
+    """
+    with World(spec, fast=fast_checker) as world:
+        if not world.is_valid(q_start):
+            raise PlanQueryError(f"the start configuration is in collision "
+                                 f"({_contacts_text(world, q_start)}); give a collision-free start")
+        goal_branch = None
+        if pose5 is not None:
+            q_goal, goal_branch = _goal_from_pose(world, pose5, q_start, notes)
+        elif not world.is_valid(q_goal):
+            raise PlanQueryError(f"the goal configuration is in collision "
+                                 f"({_contacts_text(world, q_goal)}); give a collision-free goal")
+        world.counters.reset()  # count the planner's checks only
+        with PathAuditor(spec) as auditor:
+            problem = Problem(JointSpace(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]), q_start, q_goal,
+                              world, world, name=f"{task}/query", recheck_validity=auditor,
+                              recheck_motion=auditor)
+            res = planner.solve(problem, limit, seed)
+        counters = {"states": world.counters.states, "motions": world.counters.motions,
+                    "fast": world.counters.fast, "fallback": world.counters.fallback}
+    return res, q_goal, goal_branch, counters
+
+
+def _auditor_record(res: Any) -> dict[str, Any] | None:
+    """``plan.json``'s ``auditor`` entry: the re-check's verdict, None without a re-check."""
+    validation = res.info.get("validation")
+    if validation is None:
+        return None
+    return {"valid": bool(validation.valid), "resolution_m": 0.002,
+            "invalid_states": list(validation.invalid_states),
+            "invalid_segments": list(validation.invalid_segments),
+            "out_of_bounds": list(validation.out_of_bounds), "message": validation.message,
+            "seconds": res.info.get("validation_time")}
+
+
+def _write_outputs(out: Path, spec: SceneSpec, res: Any, record: dict[str, Any]) -> list[str]:
+    """Write ``plan.json`` and, with a path, ``path.parquet`` and the recordings into a
+    temporary sibling folder, then rename it onto ``out`` (removed again on any failure).
+
+    Returns
+    -------
+    list of str
+        The names of the files written, sorted.
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    try:
+        tmp.mkdir()
+        if res.path is not None:
+            import polars as pl
+
+            path = np.asarray(res.path, dtype=float)
+            pl.DataFrame({"waypoint": np.arange(len(path), dtype=np.int32),
+                          **{f"q{j + 1}": path[:, j] for j in range(6)}}).write_parquet(
+                tmp / "path.parquet")
+            write_plan_recording(spec, path, tmp, f"plan-{spec.name.replace('/', '-')}", "plan",
+                                 experience=res.info.get("mapped_experience"),
+                                 trees=res.info.get("trees", ()))
+        (tmp / "plan.json").write_text(json.dumps(to_jsonable(record), indent=1) + "\n")
+        names = sorted(f.name for f in tmp.iterdir())
+        replace_folder(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return names
+
+
 def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLike[str],
                goal_pose: Any = None, target: int = 0, database: Any = None, gmr: Any = None,
                planner: str = "ERTC-HD", time_limit: float | None = None, seed: int = 0,
@@ -348,54 +489,19 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     out = Path(out)
     tdef = resolve_scene(scene)
     planner_obj, source = _make_planner(str(planner), database, gmr, tdef.name, notes)
-    if isinstance(target, bool) or not isinstance(target, int | np.integer) \
-            or not 0 <= int(target) < tdef.n_targets:
-        raise PlanQueryError(f"target {target!r}: the scene has targets 0..{tdef.n_targets - 1}")
-    target = int(target)
-    try:
-        limit = check_time_limit(tdef.time_limit if time_limit is None else time_limit)
-    except ValueError as exc:
-        raise PlanQueryError(str(exc)) from None
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise PlanQueryError(f"seed must be an integer >= 0, got {seed!r}")
+    target, limit = _check_settings(tdef, target, time_limit, seed)
     _prepare_out(out, force)
-    q_start = parse_vector(start, 6, "start")
-    _check_joints(q_start, "start")
-    if (goal is None) == (goal_pose is None):
-        raise PlanQueryError("give exactly one of a goal configuration (--goal) and a goal pose "
-                             "(--goal-pose)")
-    pose5 = None if goal_pose is None else parse_vector(goal_pose, 5, "goal pose")
-    q_goal = None
-    if goal is not None:
-        q_goal = parse_vector(goal, 6, "goal")
-        _check_joints(q_goal, "goal")
+    q_start, q_goal, pose5 = _parse_endpoints(start, goal, goal_pose)
 
     spec = tdef.build(target)
-    with World(spec, fast=fast_checker) as world:
-        if not world.is_valid(q_start):
-            raise PlanQueryError(f"the start configuration is in collision "
-                                 f"({_contacts_text(world, q_start)}); give a collision-free start")
-        goal_branch = None
-        if pose5 is not None:
-            q_goal, goal_branch = _goal_from_pose(world, pose5, q_start, notes)
-        elif not world.is_valid(q_goal):
-            raise PlanQueryError(f"the goal configuration is in collision "
-                                 f"({_contacts_text(world, q_goal)}); give a collision-free goal")
-        world.counters.reset()  # count the planner's checks only
-        with PathAuditor(spec) as auditor:
-            problem = Problem(JointSpace(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]), q_start, q_goal,
-                              world, world, name=f"{tdef.name}/query", recheck_validity=auditor,
-                              recheck_motion=auditor)
-            res = planner_obj.solve(problem, limit, int(seed))
-        counters = {"states": world.counters.states, "motions": world.counters.motions,
-                    "fast": world.counters.fast, "fallback": world.counters.fallback}
+    res, q_goal, goal_branch, counters = _solve(spec, tdef.name, planner_obj, q_start, q_goal,
+                                                pose5, limit, int(seed), fast_checker, notes)
     if res.status is PlanStatus.INVALID_INPUT:  # the checks above should have caught it
         raise PlanQueryError(f"{planner}: {res.message}")
     if res.solved and res.path is not None:
         status = "solved" if res.path_valid else "recheck_failed"
     else:
         status = "no_path"
-    validation = res.info.get("validation")
     scene_file = (str(scene) if tdef.scene is not None and isinstance(scene, str | os.PathLike)
                   else None)
     record: dict[str, Any] = {
@@ -413,40 +519,14 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         "tree_sizes": list(res.tree_sizes), "iterations": res.iterations,
         "path": None if res.path is None else {
             "waypoints": len(res.path), "length_rad": res.path_length},
-        "auditor": None if validation is None else {
-            "valid": bool(validation.valid), "resolution_m": 0.002,
-            "invalid_states": list(validation.invalid_states),
-            "invalid_segments": list(validation.invalid_segments),
-            "out_of_bounds": list(validation.out_of_bounds), "message": validation.message,
-            "seconds": res.info.get("validation_time")},
+        "auditor": _auditor_record(res),
         "database": source,
         "experience": {k: res.info[k] for k in ("experience_index", "experience_reversed",
                                                 "selection_cost", "mapped_returned")
                        if k in res.info} or None,
         "notes": notes,
     }
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.partial-{os.getpid()}")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    try:
-        tmp.mkdir()
-        if res.path is not None:
-            import polars as pl
-
-            path = np.asarray(res.path, dtype=float)
-            pl.DataFrame({"waypoint": np.arange(len(path), dtype=np.int32),
-                          **{f"q{j + 1}": path[:, j] for j in range(6)}}).write_parquet(
-                tmp / "path.parquet")
-            write_plan_recording(spec, path, tmp, f"plan-{spec.name.replace('/', '-')}", "plan",
-                                 experience=res.info.get("mapped_experience"),
-                                 trees=res.info.get("trees", ()))
-        (tmp / "plan.json").write_text(json.dumps(to_jsonable(record), indent=1) + "\n")
-        names = sorted(f.name for f in tmp.iterdir())
-        replace_folder(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    names = _write_outputs(out, spec, res, record)
     files = {n: out / n for n in names}
     return PlanQueryResult(status, EXIT_CODES[status], out, files, record,
                            None if res.path is None else np.asarray(res.path), notes)
