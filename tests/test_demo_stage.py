@@ -27,15 +27,9 @@ from ertchd.demo import (
     task_outline,
     tracking_error_table,
 )
-from ertchd.demo._demonstrator import (
-    ArmDimensions,
-    Outline,
-    Person,
-    Via,
-    min_jerk,
-    person_for_seed,
-    pitch_yaw,
-)
+from ertchd.demo._arm import ArmDimensions, pitch_yaw
+from ertchd.demo._outline import Outline, Via
+from ertchd.demo._person import Person, person_for_seed
 from ertchd.demo._render import marker_pixels
 from ertchd.demo._stage import TRUTH_RATE_HZ, _demo_seeds
 from ertchd.demo._tasks import (
@@ -47,6 +41,7 @@ from ertchd.demo._tasks import (
     passage_clearances,
     task_camera,
 )
+from ertchd.demo._timing import min_jerk
 from ertchd.feature import average_feature, hand_pose_from_elbow_wrist
 from ertchd.tasks import TASK_NAMES, build_scene, get_task
 from ertchd.tasks._frame import task_frame

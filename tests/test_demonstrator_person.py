@@ -6,28 +6,24 @@ import numpy as np
 import pytest
 
 from ertchd.demo import demo_arrays, mocap_tracks, sample_outline, simulate_trials, task_outline
-from ertchd.demo._demonstrator import (
+from ertchd.demo._arm import ArmDimensions, hand_frame, pitch_yaw
+from ertchd.demo._outline import Outline, Via
+from ertchd.demo._person import (
     GRASP_ALONG_RANGE,
     GRASP_LATERAL_MAX,
     MAX_GRASP_OFFSET,
     PHASE_JITTER,
     PHASE_SKEW_MAX,
-    PHASE_WARP_LIMIT,
     POSTURE_JITTER,
     REGRASP_JITTER,
     WRIST_BEND_RANGE,
-    ArmDimensions,
     Grasp,
-    Outline,
     Person,
-    Via,
-    hand_frame,
-    min_jerk,
     person_for_seed,
-    pitch_yaw,
 )
 from ertchd.demo._stage import ground_truth_clearance
 from ertchd.demo._tasks import ROUTE_FRACTION, held_object_path_clearance, outline_gap, passage_clearances
+from ertchd.demo._timing import PHASE_WARP_LIMIT, min_jerk
 from ertchd.feature import average_feature
 from ertchd.tasks import TASK_NAMES
 from ertchd.tasks._frame import GRASP_FROM_WRIST

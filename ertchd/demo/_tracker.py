@@ -26,8 +26,9 @@ import numpy as np
 import polars as pl
 from scipy import signal
 
+from ._arm import pitch_yaw
 from ._camera import Camera
-from ._demonstrator import Trial, pitch_yaw
+from ._demonstrator import Trial
 from ._markers import DEFAULT_MARKER_RADIUS, MARKERS, MarkerSpec
 from ._tracks import DemoArrays, DemoDataError, check_frame_rate, split_demos, tracks_from_arrays
 from ._video import open_video
