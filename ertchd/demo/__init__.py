@@ -11,6 +11,7 @@ Task frame: x forward from the body, y to its left, z up (metres, at the task st
 
 from ertchd.demo._camera import Camera, side_camera
 from ertchd.demo._dataset import load_demo
+from ertchd.demo._demo_folder import DemoManifest, load_demonstrations, tracking_error_table
 from ertchd.demo._demonstrator import simulate_trials
 from ertchd.demo._importers import (
     TASK_FROM_IMAGE_AXES,
@@ -24,7 +25,7 @@ from ertchd.demo._mediapipe import track_video_mediapipe
 from ertchd.demo._mocap import mocap_tracks, truth_table
 from ertchd.demo._outline import sample_outline
 from ertchd.demo._render import RenderSettings, render_frames
-from ertchd.demo._stage import DemoManifest, load_demonstrations, record_demonstrations, tracking_error_table
+from ertchd.demo._stage import record_demonstrations
 from ertchd.demo._tasks import task_outline
 from ertchd.demo._tracker import TrackerSettings, detect_markers, track_frames, track_video, tracking_error
 from ertchd.demo._tracks import (

@@ -9,6 +9,9 @@ sphere (darker towards the silhouette) and mounted on a matt black pad (1.8 R).
 Image formation adds what makes tracking imperfect: motion blur (mean of sub-frame renders
 over the exposure), optical defocus (Gaussian), read + shot noise, 8-bit quantisation and
 optionally JPEG compression (video codecs add their own when writing, see :func:`write_video`).
+
+:func:`render_frames` draws the body at the motion's one shoulder; :func:`render_demo_frames`
+(the demonstrations' renderer) lets the torso, head and legs follow a moving shoulder.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ __all__ = [
     "frame_times",
     "make_background",
     "marker_pixels",
+    "render_demo_frames",
     "render_frame",
     "render_frames",
 ]
@@ -466,3 +470,65 @@ def _render_frames_with(scene: _Scene, motion: ArmMotion, camera: Camera, settin
             sl = slice(f * n_sub, (f + 1) * n_sub)
             subs = [{k: v[sl][s] for k, v in joints.items()} for s in range(n_sub)]
             yield _finish(scene.render(subs), settings, noise)
+
+
+class _FollowingBody(_Scene):
+    """Background + body (without the right arm), redrawn when the shoulder has moved; the
+    arm is drawn by :class:`_Scene`'s sub-frame renderer."""
+
+    def __init__(self, camera: Camera, settings: RenderSettings, tol: float = 0.002) -> None:
+        self.camera = camera
+        self.settings = settings
+        self.tol = tol
+        self.background = make_background(camera.width, camera.height, settings.background_seed)
+        self._key: np.ndarray | None = None
+        self.img = self.background
+        self.zbuf = np.full((camera.height, camera.width), np.inf, np.float32)
+
+    def _layer(self, shoulder: np.ndarray) -> None:
+        if self._key is not None and np.linalg.norm(shoulder - self._key) <= self.tol:
+            return
+        self.img = self.background.copy()
+        self.zbuf = np.full((self.camera.height, self.camera.width), np.inf, np.float32)
+        _draw_all(_static_body(shoulder), self.camera, self.img, self.zbuf)
+        self._key = shoulder.copy()
+
+    def render(self, sub_joints: list[dict[str, np.ndarray]]) -> np.ndarray:
+        """Mean of the sub-frame renders of the arm over the body at the mean shoulder."""
+        self._layer(np.mean([j["shoulder"] for j in sub_joints], axis=0))
+        return super().render(sub_joints)
+
+
+def render_demo_frames(
+    motion: ArmMotion | Trial,
+    camera: Camera,
+    settings: RenderSettings | None = None,
+    seed: int | np.random.Generator = 0,
+    *,
+    times: np.ndarray | None = None,
+) -> Iterator[np.ndarray]:
+    """Render a demo's video frames; the body follows a moving shoulder.
+
+    Same image formation as :func:`ertchd.demo.render_frames` (which it calls for a fixed
+    shoulder); with per-via shoulders the torso, head and legs are drawn at the shoulder of
+    each frame (translated, facing +x), redrawn whenever it has moved more than 2 mm.
+
+    Parameters
+    ----------
+    motion : ArmMotion or Trial
+    camera : Camera
+    settings : RenderSettings, optional
+    seed : int or numpy.random.Generator
+    times : numpy.ndarray, shape (N,), optional
+        Frame times; default 0 … duration at ``camera.fps``.
+
+    Yields
+    ------
+    numpy.ndarray, shape (H, W, 3), uint8 BGR
+    """
+    motion = motion.motion if isinstance(motion, Trial) else motion
+    if motion.knot_shoulder is None:
+        yield from render_frames(motion, camera, settings, seed, times=times)
+        return
+    settings = RenderSettings() if settings is None else settings
+    yield from _render_frames_with(_FollowingBody(camera, settings), motion, camera, settings, seed, times)

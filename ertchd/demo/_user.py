@@ -52,16 +52,16 @@ from ertchd.world import held_object_clearance
 
 from . import _importers as imp
 from ._camera import Camera
-from ._markers import DEFAULT_MARKER_RADIUS
-from ._mediapipe import INSTALL_HINT, _pose_module, track_video_mediapipe
-from ._stage import (
+from ._demo_folder import (
     MANIFEST_NAME,
     DemoEntry,
     DemoManifest,
-    _existing_entry,
-    _folder_hashes,
-    _write_demo_folder,
+    existing_entry,
+    folder_hashes,
+    write_demo_folder,
 )
+from ._markers import DEFAULT_MARKER_RADIUS
+from ._mediapipe import INSTALL_HINT, _pose_module, track_video_mediapipe
 from ._tracker import track_video
 from ._tracks import DemoDataError, demo_arrays, read_tracks, write_tracks
 
@@ -400,13 +400,13 @@ def import_user_demonstrations(spec: UserTaskDemos, out_dir: str | os.PathLike, 
     for i, demo in enumerate(spec.demos):
         settings = base | {"source_sha256": [file_digest(f) for f in _source_files(demo.path)],
                            "kind": demo.kind, "target": demo.target}
-        entry = _existing_entry(out / demo.demo_id, settings)
+        entry = existing_entry(out / demo.demo_id, settings)
         if entry is not None:
             skipped += 1
             status = "skipped"
         else:
-            entry = _write_demo_folder(out, demo.demo_id, settings,
-                                       lambda tmp, demo=demo: _produce(spec, demo, tmp))
+            entry = write_demo_folder(out, demo.demo_id, settings,
+                                      lambda tmp, demo=demo: _produce(spec, demo, tmp))
             written += 1
             status = "written"
         entries.append(entry)
@@ -434,5 +434,5 @@ def _produce(spec: UserTaskDemos, demo: UserDemo, tmp: Path) -> DemoEntry:
     gap_counts = {str(j): int(g) for j, g in per_joint.iter_rows()}
     clearance = tracked_clearance(spec.task, demo.target, tracks, demo.demo_id)
     return DemoEntry(demo.demo_id, demo.target, 0, demo.demo_id, float(arr.t[-1] - arr.t[0]), len(arr.t),
-                     gap_counts, clearance if np.isfinite(clearance) else -1.0, _folder_hashes(tmp))
+                     gap_counts, clearance if np.isfinite(clearance) else -1.0, folder_hashes(tmp))
 
