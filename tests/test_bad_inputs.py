@@ -660,7 +660,7 @@ def test_scenes_and_demos_refuse_an_out_that_is_a_file(tmp_path):
 
 def test_tracks_tables_refuse_coordinates_out_of_range(tmp_path):
     from ertchd.demo import DemoDataError, write_tracks
-    from ertchd.demo._tracks import tracks_from_arrays
+    from ertchd.demo._track_arrays import tracks_from_arrays
 
     t = np.arange(5) / 30.0
     good = np.tile([0.3, -0.1, 1.2], (5, 1))

@@ -13,7 +13,8 @@ from ertchd.demo import (
     write_tracks,
     write_truth,
 )
-from ertchd.demo._tracks import TRACK_SCHEMA, tracks_from_arrays, validate_tracks
+from ertchd.demo._track_arrays import tracks_from_arrays
+from ertchd.demo._tracks import TRACK_SCHEMA, validate_tracks
 
 
 def _demo(demo_id="d0", n=20, channel="rgb", seed=0, joints=("shoulder", "elbow", "wrist")):

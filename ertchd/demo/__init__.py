@@ -27,16 +27,9 @@ from ertchd.demo._outline import sample_outline
 from ertchd.demo._render import RenderSettings, render_frames
 from ertchd.demo._stage import record_demonstrations
 from ertchd.demo._tasks import task_outline
+from ertchd.demo._track_arrays import demo_arrays, split_demos
 from ertchd.demo._tracker import TrackerSettings, detect_markers, track_frames, track_video, tracking_error
-from ertchd.demo._tracks import (
-    DemoDataError,
-    demo_arrays,
-    read_tracks,
-    read_truth,
-    split_demos,
-    write_tracks,
-    write_truth,
-)
+from ertchd.demo._tracks import DemoDataError, read_tracks, read_truth, write_tracks, write_truth
 from ertchd.demo._user import UserDemoError, import_user_demonstrations, scan_user_demonstrations
 from ertchd.demo._video import open_video, write_video
 

@@ -32,8 +32,9 @@ import polars as pl
 
 from ertchd._io import atomic_write_json, file_digest, replace_folder
 
+from ._track_arrays import DemoArrays, demo_arrays
 from ._tracker import tracking_error
-from ._tracks import DemoArrays, DemoDataError, demo_arrays, read_tracks, read_truth
+from ._tracks import DemoDataError, read_tracks, read_truth
 
 __all__ = [
     "DEMO_META_NAME",

@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from ._tracks import DemoDataError, check_frame_rate, tracks_from_arrays, validate_tracks
+from ._track_arrays import tracks_from_arrays
+from ._tracks import DemoDataError, check_frame_rate, validate_tracks
 
 __all__ = [
     "MEDIAPIPE_LANDMARKS",

@@ -12,7 +12,8 @@ import numpy as np
 import polars as pl
 
 from ._demonstrator import Trial
-from ._tracks import JOINTS, tracks_from_arrays, truth_from_arrays
+from ._track_arrays import tracks_from_arrays, truth_from_arrays
+from ._tracks import JOINTS
 
 __all__ = ["MOCAP_NOISE_MAE", "mocap_tracks", "truth_table"]
 

@@ -30,7 +30,8 @@ from ._arm import pitch_yaw
 from ._camera import Camera
 from ._demonstrator import Trial
 from ._markers import DEFAULT_MARKER_RADIUS, MARKERS, MarkerSpec
-from ._tracks import DemoArrays, DemoDataError, check_frame_rate, split_demos, tracks_from_arrays
+from ._track_arrays import DemoArrays, split_demos, tracks_from_arrays
+from ._tracks import DemoDataError, check_frame_rate
 from ._video import open_video
 
 __all__ = [

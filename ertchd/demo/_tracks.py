@@ -7,6 +7,9 @@ kept as rows so that they can be counted; they are never filled in.
 
 The ground-truth table of a synthetic demo has the same layout without ``channel`` and
 ``confidence`` and must not contain NaNs.
+
+Per-joint arrays are turned into these tables, and tables into aligned arrays, by
+:mod:`ertchd.demo._track_arrays`.
 """
 
 from __future__ import annotations
@@ -26,18 +29,14 @@ __all__ = [
     "JOINTS",
     "TRACK_SCHEMA",
     "TRUTH_SCHEMA",
-    "DemoArrays",
+    "XYZ",
     "FRAME_RATE_RANGE",
     "MAX_COORDINATE",
     "DemoDataError",
     "GapReport",
     "check_frame_rate",
-    "demo_arrays",
     "read_tracks",
     "read_truth",
-    "split_demos",
-    "tracks_from_arrays",
-    "truth_from_arrays",
     "validate_tracks",
     "validate_truth",
     "write_tracks",
@@ -64,7 +63,8 @@ TRUTH_SCHEMA: dict[str, pl.DataType] = {
     k: v for k, v in TRACK_SCHEMA.items() if k not in ("channel", "confidence")
 }
 
-_XYZ = ("x", "y", "z")
+XYZ: tuple[str, ...] = ("x", "y", "z")
+"""The position columns, in order."""
 
 FRAME_RATE_RANGE: tuple[float, float] = (1.0, 10_000.0)
 """Accepted frame / sample rates in Hz: below 1 Hz a 3-5 s arm motion has a handful of samples;
@@ -176,7 +176,7 @@ def _check_coordinates(df: pl.DataFrame, source: str) -> None:
     """Refuse valid samples farther than :data:`MAX_COORDINATE` from the origin on any axis
     (inf is refused here too; NaN rows are gaps)."""
     valid = df.filter(~pl.col("_gap")) if "_gap" in df.columns else df
-    for c in _XYZ:
+    for c in XYZ:
         bad = valid.filter(pl.col(c).abs() > MAX_COORDINATE)
         if bad.height:
             r = bad.row(0, named=True)
@@ -279,10 +279,10 @@ def validate_tracks(df: pl.DataFrame, *, source: str = "tracks") -> tuple[pl.Dat
     keys = ("demo_id", "channel", "joint")
     _check_monotonic(df, keys, source)
 
-    gap = pl.any_horizontal([pl.col(c).is_null() | pl.col(c).is_nan() for c in _XYZ])
+    gap = pl.any_horizontal([pl.col(c).is_null() | pl.col(c).is_nan() for c in XYZ])
     df = df.with_columns(_gap=gap)
     df = df.with_columns(
-        [pl.when(pl.col("_gap")).then(float("nan")).otherwise(pl.col(c)).alias(c) for c in _XYZ]
+        [pl.when(pl.col("_gap")).then(float("nan")).otherwise(pl.col(c)).alias(c) for c in XYZ]
         + [
             pl.when(pl.col("_gap"))
             .then(0.0)
@@ -341,7 +341,7 @@ def validate_truth(df: pl.DataFrame, *, source: str = "truth") -> pl.DataFrame:
         raise DemoDataError(f"{source}: no rows")
     _check_values(df, source, with_channel=False)
     _check_monotonic(df, ("demo_id", "joint"), source)
-    xyz = df.select(_XYZ).to_numpy()
+    xyz = df.select(XYZ).to_numpy()
     if not np.all(np.isfinite(xyz)):
         raise DemoDataError(f"{source}: ground truth must not contain NaN/inf positions")
     _check_coordinates(df, source)
@@ -422,184 +422,3 @@ def write_truth(df: pl.DataFrame, path: str | os.PathLike) -> Path:
 def read_truth(path: str | os.PathLike) -> pl.DataFrame:
     """Read and validate a ground-truth Parquet file."""
     return validate_truth(_read_parquet(path), source=str(path))
-
-
-# --------------------------------------------------------------------------------------------
-# Array conversion
-# --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class DemoArrays:
-    """One demo of one channel as aligned arrays.
-
-    Attributes
-    ----------
-    demo_id, task, target, channel
-        Identity of the demo.
-    t : numpy.ndarray, shape (T,)
-        Union of the joints' time stamps, strictly increasing (s).
-    joints : dict[str, numpy.ndarray]
-        Joint name -> positions, shape (T, 3), NaN rows where the joint has a gap or no
-        sample at that time stamp.
-    confidence : dict[str, numpy.ndarray]
-        Joint name -> confidence, shape (T,), 0 at gaps.
-    """
-
-    demo_id: str
-    task: str
-    target: int
-    channel: str
-    t: np.ndarray
-    joints: dict[str, np.ndarray]
-    confidence: dict[str, np.ndarray]
-
-    @property
-    def elbow(self) -> np.ndarray:
-        """Elbow positions, shape (T, 3)."""
-        return self.joints["elbow"]
-
-    @property
-    def wrist(self) -> np.ndarray:
-        """Wrist positions, shape (T, 3)."""
-        return self.joints["wrist"]
-
-    def gaps(self, joint: str) -> np.ndarray:
-        """Boolean gap mask of a joint, shape (T,)."""
-        return ~np.all(np.isfinite(self.joints[joint]), axis=1)
-
-
-def tracks_from_arrays(
-    demo_id: str,
-    task: str,
-    target: int,
-    channel: str,
-    t: np.ndarray,
-    joints: Mapping[str, np.ndarray],
-    confidence: Mapping[str, np.ndarray] | None = None,
-) -> pl.DataFrame:
-    """Build a tracks table from per-joint arrays sharing one time base.
-
-    Parameters
-    ----------
-    demo_id, task, target, channel
-        Identity columns (``channel`` in :data:`CHANNELS`).
-    t : numpy.ndarray, shape (T,)
-        Time stamps (s).
-    joints : Mapping[str, numpy.ndarray]
-        Joint name -> positions, shape (T, 3); NaN rows are gaps.
-    confidence : Mapping[str, numpy.ndarray], optional
-        Joint name -> confidence, shape (T,). Default 1 for valid samples.
-
-    Returns
-    -------
-    polars.DataFrame
-        Rows in :data:`TRACK_SCHEMA` (not validated; see :func:`validate_tracks`).
-    """
-    t = np.asarray(t, dtype=np.float64).reshape(-1)
-    parts = []
-    for name, pos in joints.items():
-        pos = np.asarray(pos, dtype=np.float64)
-        if pos.shape != (t.size, 3):
-            raise DemoDataError(f"joint {name!r}: positions must have shape ({t.size}, 3)")
-        if confidence is not None and name in confidence:
-            conf = np.asarray(confidence[name], dtype=np.float32).reshape(-1)
-            if conf.size != t.size:
-                raise DemoDataError(f"joint {name!r}: confidence must have shape ({t.size},)")
-        else:
-            conf = np.ones(t.size, dtype=np.float32)
-        conf = np.where(np.all(np.isfinite(pos), axis=1), conf, 0.0).astype(np.float32)
-        parts.append(
-            pl.DataFrame(
-                {
-                    "demo_id": [demo_id] * t.size,
-                    "task": [task] * t.size,
-                    "target": np.full(t.size, int(target), dtype=np.int64),
-                    "channel": [channel] * t.size,
-                    "t": t,
-                    "joint": [name] * t.size,
-                    "x": pos[:, 0],
-                    "y": pos[:, 1],
-                    "z": pos[:, 2],
-                    "confidence": conf,
-                },
-                schema=TRACK_SCHEMA,
-            )
-        )
-    if not parts:
-        return pl.DataFrame(schema=TRACK_SCHEMA)
-    return pl.concat(parts)
-
-
-def truth_from_arrays(
-    demo_id: str, task: str, target: int, t: np.ndarray, joints: Mapping[str, np.ndarray]
-) -> pl.DataFrame:
-    """Build a ground-truth table (:data:`TRUTH_SCHEMA`) from per-joint (T, 3) arrays."""
-    df = tracks_from_arrays(demo_id, task, target, "mocap", t, joints)
-    return df.select(list(TRUTH_SCHEMA))
-
-
-def _one_demo(df: pl.DataFrame, demo_id: str, channel: str | None) -> pl.DataFrame:
-    sub = df.filter(pl.col("demo_id") == demo_id)
-    if sub.height == 0:
-        raise DemoDataError(f"demo {demo_id!r} not in the table")
-    if "channel" in sub.columns:
-        chans = sorted(sub["channel"].unique().to_list())
-        if channel is None:
-            if len(chans) > 1:
-                raise DemoDataError(f"demo {demo_id!r} has channels {chans}: pass channel=")
-            channel = chans[0]
-        sub = sub.filter(pl.col("channel") == channel)
-        if sub.height == 0:
-            raise DemoDataError(f"demo {demo_id!r} has no {channel!r} channel (has {chans})")
-    return sub
-
-
-def demo_arrays(df: pl.DataFrame, demo_id: str, channel: str | None = None) -> DemoArrays:
-    """Extract one demo as aligned arrays.
-
-    Parameters
-    ----------
-    df : polars.DataFrame
-        A tracks table (validated) or a ground-truth table.
-    demo_id : str
-        Demo to extract.
-    channel : str, optional
-        Channel to extract; required when the demo has several.
-
-    Returns
-    -------
-    DemoArrays
-        Joints aligned on the union of their time stamps (exact matches); a joint without a
-        sample at a time stamp gets a NaN row there.
-    """
-    sub = _one_demo(df, demo_id, channel)
-    has_conf = "confidence" in sub.columns
-    first = sub.row(0, named=True)
-    t_all = np.unique(sub["t"].to_numpy())
-    joints: dict[str, np.ndarray] = {}
-    confs: dict[str, np.ndarray] = {}
-    for name in JOINTS:
-        js = sub.filter(pl.col("joint") == name).sort("t")
-        if js.height == 0:
-            continue
-        idx = np.searchsorted(t_all, js["t"].to_numpy())
-        pos = np.full((t_all.size, 3), np.nan)
-        pos[idx] = js.select(_XYZ).to_numpy()
-        conf = np.zeros(t_all.size, dtype=np.float32)
-        conf[idx] = js["confidence"].to_numpy() if has_conf else 1.0
-        joints[name] = pos
-        confs[name] = conf
-    return DemoArrays(
-        demo_id=demo_id,
-        task=first["task"],
-        target=int(first["target"]),
-        channel=first.get("channel", "truth"),
-        t=t_all,
-        joints=joints,
-        confidence=confs,
-    )
-
-
-def split_demos(df: pl.DataFrame, channel: str | None = None) -> dict[str, DemoArrays]:
-    """All demos of a table as :class:`DemoArrays`, keyed by demo_id (sorted)."""
-    ids = sorted(df["demo_id"].unique().to_list())
-    return {d: demo_arrays(df, d, channel) for d in ids}

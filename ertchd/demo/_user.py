@@ -62,8 +62,9 @@ from ._demo_folder import (
 )
 from ._markers import DEFAULT_MARKER_RADIUS
 from ._mediapipe import INSTALL_HINT, _pose_module, track_video_mediapipe
+from ._track_arrays import demo_arrays
 from ._tracker import track_video
-from ._tracks import DemoDataError, demo_arrays, read_tracks, write_tracks
+from ._tracks import DemoDataError, read_tracks, write_tracks
 
 __all__ = [
     "MIN_USER_DEMOS",
