@@ -182,39 +182,16 @@ def _leave_one_out_database(task: str, skip: int):
     return ExperienceDatabase(np.array(paths), sources="human", tasks=task, channels="mocap", seeds=0)
 
 
-class _CpuTimed:
-    """The auditor, summing the CPU time spent in it (the re-check of a returned path is
-    not planning)."""
-
-    def __init__(self, inner: PathAuditor) -> None:
-        self.inner = inner
-        self.cpu = 0.0
-
-    def is_valid(self, q: np.ndarray) -> bool:
-        t0 = _clock()
-        try:
-            return self.inner.is_valid(q)
-        finally:
-            self.cpu += _clock() - t0
-
-    def check_motion(self, q0: np.ndarray, q1: np.ndarray) -> bool:
-        t0 = _clock()
-        try:
-            return self.inner.check_motion(q0, q1)
-        finally:
-            self.cpu += _clock() - t0
-
-
 def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float],
                      planners: tuple[str, ...] = ("RRT-Connect", "ERTC-HD")) -> None:
-    from ertchd.planners import ERTC, RRTConnect
+    from ertchd.planners import ERTC, RRTConnect, validate_path
     from ertchd.world import planner_problem
 
     print(f"\n== planning (first {n_problems} nominal problems per task, seeds 0..{n_seeds - 1}; "
           f"time limits {limits})")
     print("  states/s: states evaluated per second of planning time (wall clock, as the planners "
-          "measure it); cpu: per CPU second of this process in planning (auditor re-check left "
-          "out; robust to the machine's load);\n  covered/s: states the PyBullet-only check "
+          "measure it); cpu: per CPU second of this process in planning (the auditor's re-check "
+          "runs after, untimed; robust to the machine's load);\n  covered/s: states the PyBullet-only check "
           "evaluates for the same calls (an accepted motion's whole dense grid)")
     print(f"{'task':<11} {'planner':<12} {'checker':<5} {'solved':>7} {'t_mean[s]':>9} "
           f"{'states/s':>9} {'states/cpu-s':>12} {'covered/s':>10} {'motions/s':>9} "
@@ -229,18 +206,21 @@ def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float],
                 for p in problems:
                     for seed in range(n_seeds):
                         planner = RRTConnect() if pname == "RRT-Connect" else ERTC(dbs[p.target])
+                        planner.validate = False  # the auditor's re-check below is not planning
                         with World(p.scene, fast=checker == "new") as world:
-                            auditor = _CpuTimed(PathAuditor(p.scene))
-                            try:
-                                cpu0 = _clock()
-                                res = planner.solve(planner_problem(p, world, auditor), limits[task], seed)
-                                cpu = _clock() - cpu0 - auditor.cpu
-                            finally:
-                                auditor.inner.close()
+                            posed = planner_problem(p, world)
+                            cpu0 = _clock()
+                            res = planner.solve(posed, limits[task], seed)
+                            cpu = _clock() - cpu0
                             c = world.counters
-                            rows.append((bool(res.solved and res.path_valid is not False),
-                                         res.planning_time, c.states, c.motions, c.fallback,
-                                         c.covered, cpu))
+                            solved = res.solved
+                            if solved:
+                                with PathAuditor(p.scene) as auditor:
+                                    solved = validate_path(res.path, auditor, auditor,
+                                                           space=posed.space, start=p.start,
+                                                           goal=p.goal).valid
+                            rows.append((bool(solved), res.planning_time, c.states, c.motions,
+                                         c.fallback, c.covered, cpu))
                 solved = sum(r[0] for r in rows)
                 t = sum(r[1] for r in rows)
                 states, motions, fb, covered = (sum(r[i] for r in rows) for i in (2, 3, 4, 5))
