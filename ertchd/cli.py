@@ -204,17 +204,8 @@ def run(
     from ertchd._progress import progress_board
     from ertchd.bench import get_profile
     from ertchd.demo import UserDemoError
-    from flows._rundir import (
-        RunFolderError,
-        RunLock,
-        check_dask_address,
-        check_run_dir,
-        check_store,
-        check_workers,
-        open_run_dir,
-        preflight_cluster,
-        resume_settings,
-    )
+    from flows._checks import check_dask_address, check_store, check_workers, preflight_cluster
+    from flows._rundir import RunFolderError, RunLock, check_run_dir, open_run_dir, resume_settings
 
     try:
         if resume:
@@ -413,7 +404,8 @@ def verify(
     run_dir: Annotated[Path, typer.Argument(help="A run folder written by `ertchd run`.")],
 ) -> None:
     """Check a run folder against its outputs.json (every file's SHA-256); exit 1 if any differs."""
-    from flows._rundir import RunFolderError, verify_run
+    from flows._outputs import verify_run
+    from flows._rundir import RunFolderError
 
     try:
         n, problems = verify_run(run_dir)

@@ -10,7 +10,7 @@ later run recomputed the stage again.  :class:`StageCachePolicy` holds the diges
 source, taken once when the task is defined, so every copy of a task computes the same key,
 served or not.
 
-It also keys a :class:`~flows._store.FileRef` input on its ``data_sha256`` (Rerun recordings
+It also keys a :class:`~flows._refs.FileRef` input on its ``data_sha256`` (Rerun recordings
 left out), so a recomputed upstream stage whose data is unchanged keeps the stages after it
 cached.
 """
@@ -27,7 +27,7 @@ from typing import Any
 
 from prefect.cache_policies import CachePolicy
 
-from flows._store import FileRef
+from flows._refs import FileRef
 
 
 def source_digest(fn: Callable[..., Any]) -> str:

@@ -23,7 +23,7 @@ temporary local one gets for free:
   127.0.0.1 only, so it serves workers on this machine alone.  Prefect has no way to run a
   task without an API: a worker on another machine needs a server it can reach
   (``prefect server start --host 0.0.0.0``).
-* **Every worker must see the same store.**  :func:`flows._rundir.check_cluster` runs a
+* **Every worker must see the same store.**  :func:`flows._checks.check_cluster` runs a
   probe on every worker before the first trial: the worker's ``ertchd`` code digest equals
   the driver's, the Prefect API answers, and the store holds a token file the driver wrote
   just before (a worker with a local folder of the same name would otherwise store its

@@ -16,14 +16,10 @@ from prefect import get_run_logger
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from ertchd._progress import finish_progress, report_progress
+from flows._address import store_address
 from flows._cache import StageCachePolicy
-from flows._rundir import (
-    check_cluster,
-)
-from flows._store import (
-    FileRef,
-    store_address,
-)
+from flows._checks import check_cluster
+from flows._refs import FileRef
 
 
 def _has_cache_record(stage: Any, parameters: dict[str, Any]) -> bool:
@@ -179,7 +175,7 @@ def _in_parallel(jobs: list[Callable[[], Any]]) -> list[Any]:
 def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
     """Workers report to this run's Prefect API instead of each starting a temporary server
     of its own (:func:`flows._dask.api_for_workers`); an existing cluster's workers are
-    checked first (:func:`flows._rundir.check_cluster`: same code, the store, the API)."""
+    checked first (:func:`flows._checks.check_cluster`: same code, the store, the API)."""
     from flows._dask import api_for_workers, run_api_url
 
     if dask_address:
@@ -190,7 +186,7 @@ def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
 
 def _check_cluster(dask_address: str, log: Callable[[str], None] | None = print) -> None:
     """Every worker of the cluster at ``dask_address`` runs this ertchd, sees the store and
-    reaches this run's Prefect API (:func:`flows._rundir.check_cluster`)."""
+    reaches this run's Prefect API (:func:`flows._checks.check_cluster`)."""
     import distributed
 
     from flows._dask import run_api_url

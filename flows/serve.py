@@ -28,7 +28,8 @@ import argparse
 from typing import Any
 
 import flows  # noqa: F401  (Prefect settings)
-from flows._rundir import RunFolderError, check_workers
+from flows._checks import check_workers
+from flows._rundir import RunFolderError
 
 OVERLAP = {"queue": "ENQUEUE", "skip": "CANCEL_NEW"}
 """``--overlap`` -> Prefect's collision strategy for a run that finds the limit taken."""

@@ -15,9 +15,10 @@ import uuid
 from prefect import flow
 
 import flows  # noqa: F401  (store and Prefect settings; the test passes them in the environment too)
+from flows._refs import FileRef
 from flows._running import run_stage
-from flows._store import FileRef, claim_dir, publish_dir
-from flows.pipeline import _stage_dir, _stage_task
+from flows._stage_tasks import _stage_dir, _stage_task
+from flows._store import claim_dir, publish_dir
 
 
 @_stage_task("served-toy", task_run_name="served-toy[{name}]")

@@ -274,7 +274,7 @@ def test_a_run_that_fails_before_its_first_output_leaves_no_folder(tmp_path):
 
 # ------------------------------------------------------- publishing run folders, `ertchd verify`
 def _fake_store(tmp_path: Path) -> dict:
-    from flows._store import FileRef
+    from flows._refs import FileRef
 
     store = tmp_path / "store"
     (store / "report" / "recordings").mkdir(parents=True)
@@ -287,7 +287,8 @@ def _fake_store(tmp_path: Path) -> dict:
 
 def test_run_folder_files_are_copies_and_verify_finds_changes(tmp_path):
     from ertchd.bench import get_profile
-    from flows._rundir import RunLock, open_run_dir, publish_run
+    from flows._outputs import publish_run
+    from flows._rundir import RunLock, open_run_dir
 
     refs = _fake_store(tmp_path)
     out = tmp_path / "run"
@@ -314,7 +315,8 @@ def test_run_folder_files_are_copies_and_verify_finds_changes(tmp_path):
 
 def test_republishing_keeps_files_the_tool_did_not_write(tmp_path):
     from ertchd.bench import get_profile
-    from flows._rundir import RunFolderError, RunLock, open_run_dir, publish_run
+    from flows._outputs import publish_run
+    from flows._rundir import RunFolderError, RunLock, open_run_dir
 
     refs = _fake_store(tmp_path)
     out = tmp_path / "run"
@@ -329,7 +331,7 @@ def test_republishing_keeps_files_the_tool_did_not_write(tmp_path):
     assert (out / "report" / "my-notes.txt").read_text() == "mine"
     assert not (out / "plans").exists()  # the tool's own stale output is gone
     # a file the tool never wrote, where an output now goes, stops the publish before anything changes
-    from flows._store import FileRef
+    from flows._refs import FileRef
 
     (tmp_path / "store" / "plans" / "extra.json").write_text("{}")
     (out / "plans").mkdir()

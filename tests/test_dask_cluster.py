@@ -93,9 +93,9 @@ def test_trials_on_a_hand_started_cluster_land_in_the_store(prefect_home, cluste
     from prefect import flow
 
     from ertchd.bench import ResultStore, TrialContext
+    from flows._address import local_store_path
     from flows._running import _task_runner, _workers_share_this_api
-    from flows._store import local_store_path
-    from flows.pipeline import trial_chunk, trials, write_specs
+    from flows._trials import trial_chunk, trials, write_specs
 
     store_url = (cluster["base"] / "shared" / "store").as_uri()  # neither node's working folder
     monkeypatch.setenv("ERTCHD_STORE", store_url)
@@ -129,7 +129,8 @@ def test_trials_on_a_hand_started_cluster_land_in_the_store(prefect_home, cluste
 def test_a_worker_that_cannot_reach_the_api_is_refused_in_one_line(prefect_home, cluster, tmp_path):
     import distributed
 
-    from flows._rundir import RunFolderError, check_cluster
+    from flows._checks import check_cluster
+    from flows._rundir import RunFolderError
 
     with distributed.Client(cluster["address"], timeout="30s") as client:
         with pytest.raises(RunFolderError, match=r"^Dask worker tcp://127\.0\.0\.1:\d+ cannot reach the "
@@ -138,7 +139,7 @@ def test_a_worker_that_cannot_reach_the_api_is_refused_in_one_line(prefect_home,
             check_cluster(client, str(tmp_path), "http://127.0.0.1:9/api", True)
         assert "\n" not in str(err.value)
         # The store check: a worker that sees no token file (here: another store) is refused.
-        from flows._rundir import probe_worker
+        from flows._checks import probe_worker
 
         problems = client.run(probe_worker, "http://127.0.0.1:9/api", str(tmp_path / "elsewhere"), "nope",
                               "digest")

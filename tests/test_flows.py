@@ -145,9 +145,9 @@ def test_code_digest_and_corrupt_outputs_invalidate(smoke_runs, monkeypatch):
     """A new library digest reruns a stage; a cached output with a bad hash is recomputed."""
     from prefect import flow
 
+    from flows._refs import FileRef
     from flows._running import run_stage
-    from flows._store import FileRef
-    from flows.pipeline import report
+    from flows._stages import report
 
     first = smoke_runs["first"]
     trials_ref = FileRef.of(Path(first["run_dir"]) / "trials")
@@ -281,7 +281,8 @@ def test_failed_run_leaves_no_run_folder(prefect_home, tmp_path, monkeypatch):
     import stage_probes
 
     import flows._running
-    from flows.pipeline import pipeline, store_root
+    from flows._stage_tasks import store_root
+    from flows.pipeline import pipeline
 
     monkeypatch.setattr(flows._running, "STAGE_PROCESS_SETUP", (stage_probes.fail_demonstrations,))
     profile = tmp_path / "smoke.json"
@@ -370,9 +371,9 @@ def test_console_stays_quiet_while_the_api_gets_the_stage_lines(smoke_runs, capf
     from prefect import flow
     from prefect.runtime import flow_run
 
+    from flows._refs import FileRef
     from flows._running import run_stage
-    from flows._store import FileRef
-    from flows.pipeline import report
+    from flows._stages import report
 
     trials_ref = FileRef.of(Path(smoke_runs["first"]["run_dir"]) / "trials")
 
@@ -441,7 +442,7 @@ def test_trials_take_their_specs_by_reference(smoke_runs, tmp_path):
     from prefect.client.schemas.filters import FlowFilter, FlowFilterName
 
     from ertchd.bench import TrialSpec
-    from flows.pipeline import read_specs, write_specs
+    from flows._trials import read_specs, write_specs
 
     with get_client(sync_client=True) as client:
         runs = client.read_flow_runs(flow_filter=FlowFilter(name=FlowFilterName(any_=["ertchd-trials"])),

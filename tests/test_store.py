@@ -7,7 +7,8 @@ import time
 
 import pytest
 
-from flows._store import FileRef, claim_dir, complete_entry, entry_scope, locked_stage, publish_dir
+from flows._refs import FileRef
+from flows._store import claim_dir, complete_entry, entry_scope, locked_stage, publish_dir
 
 
 def _build(final, calls, text="data"):

@@ -1,0 +1,201 @@
+"""Stage outputs in a run folder: placed with copy-on-write semantics, listed, verified.
+
+:func:`publish_run` places every stage output of a run into its folder (:func:`place_file`)
+and lists every file with its SHA-256 in :data:`OUTPUTS_NAME`; :func:`verify_run`
+(``ertchd verify``) checks the folder against that list.  Only files the folder's marker
+(:class:`~flows._rundir.RunMarker`) records as written by ertchd are ever replaced.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+from ertchd._io import atomic_write_json
+from flows._refs import FileRef, output_files, sha256_path
+from flows._rundir import RUN_MARKER, RunFolderError, RunMarker
+
+OUTPUTS_NAME = "outputs.json"
+"""Every stage's output (path + SHA-256), the files of the run folder and their SHA-256."""
+SMALL_FILE_BYTES = 16 << 20
+"""Files up to this size are copied into run folders when the file system cannot reflink;
+larger ones are hard-linked and made read-only (store and run share the inode)."""
+_FICLONE = 0x40049409  # ioctl FICLONE (Linux): share the blocks, copy on write
+
+
+def place_file(src: Path, dst: Path) -> str:
+    """Put one store file into a run folder with copy-on-write semantics.
+
+    A reflink where the file system supports it (btrfs, XFS, ...); otherwise a copy for
+    files up to :data:`SMALL_FILE_BYTES`, and a read-only hard link for larger ones.  No way
+    lets a later change of the store file (bit rot, a recompute writing in place) alter an
+    earlier run's copy silently: copies are independent, and a read-only link cannot be
+    written through by accident; ``ertchd verify RUN`` finds any difference.
+
+    Returns
+    -------
+    str
+        ``"reflink"``, ``"copy"`` or ``"link"``.
+    """
+    src, dst = Path(src), Path(dst)
+    with open(src, "rb") as fin:
+        try:
+            fout = open(dst, "xb")
+        except FileExistsError:
+            raise FileExistsError(f"{dst} exists") from None
+        with fout:
+            try:
+                import fcntl
+
+                fcntl.ioctl(fout.fileno(), _FICLONE, fin.fileno())
+                shutil.copystat(src, dst)
+                return "reflink"
+            except (OSError, ImportError):
+                pass
+            if src.stat().st_size <= SMALL_FILE_BYTES:
+                shutil.copyfileobj(fin, fout, 1 << 20)
+                fout.close()
+                shutil.copystat(src, dst)
+                return "copy"
+    dst.unlink()
+    os.chmod(src, 0o444)  # both names see this inode: neither may be written through
+    try:
+        os.link(src, dst)
+        return "link"
+    except OSError:
+        shutil.copy2(src, dst)
+        return "copy"
+
+
+
+def materialize(ref: FileRef, target: Path) -> Path:
+    """Place a stage output into a fresh location (no existing file is replaced); see
+    :func:`place_file`.  Run folders use :func:`publish_run`, which knows
+    which existing files the tool may replace."""
+    src = Path(ref.path)
+    target = Path(target)
+    for rel in output_files(ref):
+        s, d = (src, target) if rel == "" else (src / rel, target / rel)
+        d.parent.mkdir(parents=True, exist_ok=True)
+        place_file(s, d)
+    return target
+
+
+# ----------------------------------------------------------------------------- verification
+def verify_run(run_dir: str | os.PathLike) -> tuple[int, list[str]]:
+    """Check a run folder against its ``outputs.json``.
+
+    Parameters
+    ----------
+    run_dir : path-like
+
+    Returns
+    -------
+    n_checked : int
+        Files (or, for an ``outputs.json`` without a file list, stage outputs) checked.
+    problems : list of str
+        One line per missing or changed file; empty when the folder is intact.
+
+    Raises
+    ------
+    RunFolderError
+        Not a folder, or no readable ``outputs.json``.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunFolderError(f"{run_dir} is not a folder")
+    path = run_dir / OUTPUTS_NAME
+    try:
+        doc = json.loads(path.read_text())
+        outputs = doc["outputs"]
+    except FileNotFoundError:
+        raise RunFolderError(f"{run_dir} has no {OUTPUTS_NAME}: not a finished ertchd run") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise RunFolderError(f"{path} is corrupt ({exc})") from None
+    problems: list[str] = []
+    files = doc.get("files")
+    if isinstance(files, dict):
+        for rel, digest in sorted(files.items()):
+            f = run_dir / rel
+            if not f.is_file():
+                problems.append(f"missing: {rel}")
+            elif sha256_path(f) != digest:
+                problems.append(f"changed: {rel} (SHA-256 differs from {OUTPUTS_NAME})")
+        return len(files), problems
+    for name, ref in sorted(outputs.items()):  # outputs.json written before the file list existed
+        target = run_dir / name
+        if not target.exists():
+            problems.append(f"missing: {name}")
+        elif sha256_path(target) != ref.get("sha256"):
+            problems.append(f"changed: {name} (SHA-256 differs from {OUTPUTS_NAME})")
+    return len(outputs), problems
+
+
+# ---------------------------------------------------------------------------------- publish
+def publish_run(run_dir: str | os.PathLike, refs: dict[str, Any], states: dict[str, str]) -> dict[str, str]:
+    """Place every stage output into the run folder and write ``outputs.json``.
+
+    Only files ertchd wrote into this folder before (the marker's ``owned`` list) are
+    replaced or removed; a file in the way that the tool did not write stops with a
+    `RunFolderError` before anything is changed.  The marker records the new files before
+    they are placed, so a run killed halfway still knows what it wrote.
+
+    Parameters
+    ----------
+    run_dir : path-like
+        A folder opened by :func:`open_run_dir`.
+    refs : dict of str to FileRef
+        Output name (a path relative to the run folder) -> stage output in the store.
+    states : dict of str to str
+        How each stage ended (recorded in ``outputs.json``).
+
+    Returns
+    -------
+    dict of str to str
+        Relative path -> SHA-256 of every file placed (also in ``outputs.json``).
+    """
+    run_dir = Path(run_dir)
+    marker = RunMarker.read(run_dir)
+    if marker is None:
+        raise RunFolderError(f"{run_dir} has no {RUN_MARKER}: open it with open_run_dir first")
+    owned = set(marker.owned)
+    sources: dict[str, Path] = {}
+    for name, ref in refs.items():
+        for rel in output_files(ref):
+            sources[f"{name}/{rel}" if rel else name] = Path(ref.path) / rel if rel else Path(ref.path)
+    for rel in [*sources, OUTPUTS_NAME]:
+        dst = run_dir / rel
+        for parent in [*reversed(Path(rel).parents[:-1])]:
+            p = run_dir / parent
+            if p.exists() and not p.is_dir():
+                raise RunFolderError(f"{p} is a file that ertchd did not write where an output folder goes; "
+                                     "move it away (nothing was replaced)")
+        if (dst.exists() or dst.is_symlink()) and rel not in owned:
+            raise RunFolderError(f"{dst} was not written by ertchd; move it away (nothing was replaced)")
+    marker.owned = sorted(owned | set(sources) | {OUTPUTS_NAME})
+    marker.write(run_dir)
+    for rel, src in sources.items():
+        dst = run_dir / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if dst.exists() or dst.is_symlink():
+            dst.unlink()
+        place_file(src, dst)
+    for rel in sorted(owned - set(sources) - {OUTPUTS_NAME}):  # outputs an earlier run made, gone now
+        stale = run_dir / rel
+        if stale.is_file() or stale.is_symlink():
+            stale.unlink()
+        for parent in Path(rel).parents[:-1]:
+            try:
+                (run_dir / parent).rmdir()  # only if empty: never a folder holding other files
+            except OSError:
+                break
+    files = {rel: sha256_path(run_dir / rel) for rel in sorted(sources)}
+    doc = {"outputs": {k: dataclasses.asdict(v) for k, v in refs.items()}, "stages": states, "files": files}
+    atomic_write_json(run_dir / OUTPUTS_NAME, doc, allow_nan=True)
+    marker.owned = sorted(set(sources) | {OUTPUTS_NAME})
+    marker.write(run_dir)
+    return files

@@ -1,0 +1,111 @@
+"""Stage outputs by reference, content digests, and the keys of store entries.
+
+Large data never goes through Prefect: a task writes its outputs below
+``<store>/<stage>/<key>/`` and returns a :class:`FileRef` (path + SHA-256), which is what
+Prefect persists.  ``key`` (:func:`stage_key`) is a hash of the stage's inputs, the source of
+the stage's task and the digest of the ``ertchd`` library code (:func:`library_digest`), so
+the same inputs and code always land in the same folder, and an edit in ``ertchd/`` moves
+every downstream stage to a new one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+NOT_REPRODUCIBLE_SUFFIXES = frozenset({".rrd"})
+"""Outputs whose bytes differ between two runs on the same inputs: Rerun recordings (their
+chunk and row ids are time-based).  Nothing downstream reads them, so they are left out of
+:attr:`FileRef.data_sha256`, the digest downstream cache keys use."""
+
+
+def sha256_path(path: Path, skip: frozenset[str] = frozenset()) -> str:
+    """SHA-256 of a file, or of a folder's files (names and contents, sorted).
+
+    ``skip``: suffixes of files left out of a folder's digest (e.g.
+    :data:`NOT_REPRODUCIBLE_SUFFIXES`).
+    """
+    h = hashlib.sha256()
+    path = Path(path)
+    files = [path] if path.is_file() else sorted(p for p in path.rglob("*")
+                                                 if p.is_file() and p.suffix not in skip)
+    for f in files:
+        if path.is_dir():
+            h.update(str(f.relative_to(path)).encode())
+        with open(f, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class FileRef:
+    """A stage output by reference: its path and the SHA-256 of its content.
+
+    ``sha256`` covers every file (what :meth:`ok` and ``ertchd verify`` check);
+    ``data_sha256`` leaves out the files that are not byte-reproducible
+    (:data:`NOT_REPRODUCIBLE_SUFFIXES`) and is what downstream stages' cache keys and store
+    keys use, so recomputing a stage with the same data keeps everything after it cached.
+    """
+
+    path: str
+    sha256: str
+    data_sha256: str = ""
+
+    @staticmethod
+    def of(path: str | os.PathLike) -> FileRef:
+        p = Path(path).resolve()
+        if not p.exists():
+            raise FileNotFoundError(f"stage output {p} was not written")
+        return FileRef(str(p), sha256_path(p), sha256_path(p, skip=NOT_REPRODUCIBLE_SUFFIXES))
+
+    @property
+    def key(self) -> str:
+        """The digest a downstream stage keys on (``data_sha256``; ``sha256`` for a reference
+        made before that field existed)."""
+        return self.data_sha256 or self.sha256
+
+    def ok(self) -> bool:
+        """True when the file still exists with the recorded content (a cached result whose
+        file was deleted or corrupted is recomputed)."""
+        p = Path(self.path)
+        return p.exists() and sha256_path(p) == self.sha256
+
+
+def output_files(ref: FileRef) -> list[str]:
+    """Relative paths of the files of a stage output (``""`` for a single file)."""
+    src = Path(ref.path)
+    if src.is_file():
+        return [""]
+    return sorted(str(f.relative_to(src)) for f in src.rglob("*") if f.is_file())
+
+
+@lru_cache(maxsize=1)
+def library_digest() -> str:
+    """SHA-256 over the source and data files of the installed ``ertchd`` package."""
+    import ertchd
+
+    root = Path(ertchd.__file__).parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*")):
+        if f.is_file() and f.suffix in {".py", ".urdf", ".json"} and "__pycache__" not in f.parts:
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def stage_key(stage: str, **inputs: Any) -> str:
+    """A short, stable key of a stage's inputs (JSON of the inputs + the library digest)."""
+    blob = json.dumps({"stage": stage, "code": library_digest(), **inputs}, sort_keys=True,
+                      default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def stage_dir(store: Path, stage: str, key: str) -> Path:
+    """The folder of a store entry, ``<store>/<stage>/<key>``."""
+    return Path(store) / stage / key

@@ -1,0 +1,107 @@
+"""How a pipeline stage becomes a Prefect task: cached, one writer per store entry, logged.
+
+A stage task (:func:`_stage_task`) caches across runs on its inputs and source
+(:class:`~flows._cache.StageCachePolicy`, the same key served or not) with persisted results,
+runs as :func:`~flows._store.locked_stage` (one writer per store entry) and logs a "started"
+and a "done in" line.  Its outputs go below :func:`_stage_dir`, the store entry keyed by its
+inputs, its source and the library digest (:func:`~flows._refs.stage_key`).  Long stages
+show their progress as a Prefect progress artifact (:func:`_progress_artifact`).
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from prefect import get_run_logger, task
+from prefect.artifacts import create_progress_artifact, update_progress_artifact
+
+import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
+from ertchd._progress import progress_listener
+from flows._address import local_root, store_address
+from flows._cache import StageCachePolicy, source_digest
+from flows._refs import FileRef, stage_key
+from flows._store import locked_stage
+
+
+def store_root() -> Path:
+    """The folder the stages write into (:func:`~flows._address.local_root`): the store itself for
+    a path or ``file://`` URL in ``ERTCHD_STORE``, this machine's cache of an object store."""
+    return local_root(store_address()).resolve()
+
+
+_SOURCES: dict[str, str] = {}
+"""Stage -> digest of its task's source, taken when the task is defined (cache and store key)."""
+
+
+def _logged(fn: Callable[..., FileRef]) -> Callable[..., FileRef]:
+    """Wrap a stage: a "started" and a "done in" line (with the output folder) in its task run's
+    log, which Prefect sends to the API at INFO (the Logs tab of the flow run)."""
+
+    @functools.wraps(fn)
+    def stage(*args: Any, **kwargs: Any) -> FileRef:
+        from prefect.runtime import task_run
+
+        log = get_run_logger()
+        log.info("%s started", task_run.name)
+        t0 = time.perf_counter()
+        ref = fn(*args, **kwargs)
+        log.info("%s done in %.1f s; output %s", task_run.name, time.perf_counter() - t0, ref.path)
+        return ref
+
+    return stage
+
+
+def _stage_task(name: str, **kwargs: Any) -> Callable:
+    """A cached stage task: its cache key is :class:`~flows._cache.StageCachePolicy`'s, and it
+    runs as :func:`~flows._store.locked_stage` (one writer per store entry), logging its start
+    and end."""
+    root = store_root() / "prefect"
+
+    def decorate(fn: Callable[..., FileRef]) -> Any:
+        _SOURCES[name] = source_digest(fn)
+        policy = StageCachePolicy(source=_SOURCES[name]).configure(key_storage=root / "keys")
+        # Path objects, not strings: Prefect reads a string as the slug of a saved storage block.
+        return task(_logged(locked_stage(fn, log=lambda: get_run_logger().info)), name=name,
+                    cache_policy=policy, result_storage=root / "results", persist_result=True, **kwargs)
+
+    return decorate
+
+
+def artifact_key(text: str) -> str:
+    """A Prefect artifact key from any label: lowercase letters, digits and dashes only
+    (``"demonstrations shelf_pick/rgb"`` -> ``"demonstrations-shelf-pick-rgb"``)."""
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+
+
+@contextmanager
+def _progress_artifact(key: str, what: str) -> Iterator[None]:
+    """A Prefect progress artifact (artifact key ``progress-<key>``) that follows the library's
+    reports under ``key``."""
+    art = create_progress_artifact(0.0, key=artifact_key(f"progress {key}"),
+                                   description=f"{key.split(' ', 1)[-1]} {what}")
+
+    def follow(k: str, done: int, total: int) -> None:
+        if k == key:
+            update_progress_artifact(art, 100.0 * done / max(total, 1))
+
+    with progress_listener(follow):
+        yield
+
+
+def _scene_key(scene: str | None) -> dict[str, str]:
+    """A user's scene enters a stage's folder key by its content (nothing for the task's own,
+    so the built-in stages keep their keys)."""
+    import hashlib
+
+    return {} if scene is None else {"scene": hashlib.sha256(scene.encode()).hexdigest()}
+
+
+def _stage_dir(stage: str, **inputs: Any) -> Path:
+    """The store entry of a call of ``stage`` (its inputs, its task's source, the library digest)."""
+    return store_root() / stage / stage_key(stage, source=_SOURCES[stage], **inputs)
