@@ -119,7 +119,7 @@ def _report_run_name(parameters: dict[str, Any]) -> str:
     meta = parameters.get("meta") or {}
     profile = meta.get("profile")
     name = profile.get("name", "?") if isinstance(profile, dict) else profile
-    return f"report[{name}: {meta.get('trials', '?')} trials]"
+    return f"report[{name}: {meta.get('n_trials', '?')} trials]"
 
 
 @_stage_task("report", task_run_name=_report_run_name)

@@ -274,8 +274,9 @@ def _trial_context(prof: Any, seed: int, channels: list[str], refs: dict[str, Fi
 def _report_meta(prof: Any, seed: int, code: str, n_trials: int, user: dict[str, Any] | None,
                  scenes: dict[str, str]) -> dict[str, Any]:
     """The run's metadata for the report (its "Run" list) and the report stage's key: profile,
-    seed, code digest, number of trials, and the digests of a user's demonstrations and scenes."""
-    meta = {"profile": prof.to_dict(), "seed": seed, "code": code, "trials": n_trials}
+    seed, code digest, number of trials (``n_trials``, the key the report's "Run" list shows as
+    "trials"), and the digests of a user's demonstrations and scenes."""
+    meta = {"profile": prof.to_dict(), "seed": seed, "code": code, "n_trials": n_trials}
     if user:
         meta["demonstrations"] = {t: u["fingerprint"] for t, u in user.items()}
     if scenes:

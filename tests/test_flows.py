@@ -99,7 +99,10 @@ def test_pipeline_writes_every_output(smoke_runs):
 
     first = smoke_runs["first"]
     run = Path(first["run_dir"])
-    assert (run / "report" / "report.md").read_text().startswith("#")
+    report = (run / "report" / "report.md").read_text()
+    assert report.startswith("#")
+    # the report's Run list names the trial count once (the flow's meta key is the report's own)
+    assert [line for line in report.splitlines() if "trials**:" in line] == ["- **trials**: 10"], report
     assert (run / "report" / "fig8.png").stat().st_size > 10_000
     trials = pl.read_parquet(run / "report" / "trials.parquet")
     # 5 planners × 2 conditions × 1 problem × 1 repeat, every one with a status
@@ -379,7 +382,7 @@ def test_console_stays_quiet_while_the_api_gets_the_stage_lines(smoke_runs, capf
 
     @flow(name="quiet-console")
     def one_stage() -> str:
-        meta = {"profile": {"name": "quiet"}, "trials": 10}
+        meta = {"profile": {"name": "quiet"}, "n_trials": 10}
         run_stage({}, "report", report, trials_ref, meta, "quiet-console")
         return flow_run.id
 
