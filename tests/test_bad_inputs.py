@@ -378,7 +378,7 @@ def test_import_refuses_values_no_camera_or_arm_can_produce(make_args, needles, 
 
 
 def test_import_never_overwrites_without_force(tmp_path, monkeypatch):
-    import ertchd.cli as cli
+    import ertchd.cli._common as cli
 
     dest = tmp_path / "tracks.parquet"
     dest.write_bytes(b"the user's earlier table")

@@ -21,7 +21,7 @@ PROFILE = {"name": "stop-test", "base": "tiny", "tasks": ["box_place"], "time_li
 
 
 def test_ctrl_c_and_kill_take_the_same_way_out():
-    from ertchd.cli import _stop_on_signals
+    from ertchd.cli._stop import _stop_on_signals
 
     with _stop_on_signals("stopped"):
         assert signal.getsignal(signal.SIGINT) is signal.getsignal(signal.SIGTERM)

@@ -1,0 +1,5 @@
+"""``python -m ertchd.cli``: the ``ertchd`` command."""
+
+from ertchd.cli import app
+
+app()

@@ -1,0 +1,246 @@
+"""``ertchd run``, the pipeline as a Prefect flow run, and ``ertchd verify``, a run folder
+against its record.
+
+``ertchd run`` checks everything that can be checked before the first stage (the profile's
+names, ``--demos``, ``--scene``, ``--workers``, the store, ``--dask-address`` and every
+worker of its cluster, ``--out``) before Prefect is imported, so a refused input answers in
+about a second; then it takes the run folder's lock, runs the flow and prints where the
+outputs are.
+"""
+
+from __future__ import annotations
+
+# The library rooms and the flows are imported inside the functions, on purpose (see
+# ertchd/cli/__init__.py): `ertchd --help` and a refused argument answer in under a second.
+import os
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from ertchd.cli._common import TrackBackend, _check_task, _run_dir
+from ertchd.cli._errors import CliError
+from ertchd.cli._stop import _exit_stopped, _stop_on_signals
+
+
+def run(
+    profile: Annotated[str | None, typer.Option(help="quick | standard | paper | tiny, or a JSON/TOML file "
+                                                     "(default: quick).")] = None,
+    out: Annotated[Path | None, typer.Option(help="Run folder: new, empty, or this run's "
+                                                  "(default: runs/<profile>-<time>).")] = None,
+    seed: Annotated[int | None, typer.Option(help="The one seed every random choice flows from "
+                                                  "(default 0).")] = None,
+    demos: Annotated[Path | None, typer.Option(help="Your own demonstrations: a folder with one sub-folder "
+                                                    "per task (datasets/README.md).")] = None,
+    tracker: Annotated[TrackBackend, typer.Option(help="Who tracks the videos in --demos: marker (needs "
+                                                       "camera.json) or mediapipe.")] = TrackBackend.marker,
+    task: Annotated[list[str] | None, typer.Option(help="Run only these task(s) (default: the "
+                                                        "profile's).")] = None,
+    scene: Annotated[list[Path] | None, typer.Option(help="Your own scene (SceneSpec JSON, "
+                                                          "datasets/README.md) replacing the nominal scene "
+                                                          "of the task it names; once per task.")] = None,
+    until: Annotated[str, typer.Option(help="Stop after 'experiences', or run to the 'report' "
+                                            "(trials, statistics, plans).")] = "report",
+    dask_address: Annotated[str | None, typer.Option(help="Existing Dask scheduler for the trials (README: "
+                                                          "Running on a Dask cluster).")] = None,
+    workers: Annotated[int, typer.Option(help="Local Dask workers when no address is given.")] = 2,
+    store: Annotated[str | None, typer.Option(help="The stage store: a folder, or a URL every Dask worker "
+                                                   "reaches (file:///mnt/shared/ertchd); default "
+                                                   "ERTCHD_STORE or .ertchd/store.")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out with the profile and "
+                                                          "seed recorded there.")] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", help="Show Prefect's and Dask's own log "
+                                                            "lines.")] = False,
+) -> None:
+    """The whole pipeline as a Prefect flow run, on the built-in data or your own (--demos).
+
+    Demonstrations → feature → DMPs → experience databases → planning trials → statistics and
+    report; every stage cached and recorded (MCAP + Rerun) in the run folder.  Everything that
+    can be checked before the first stage is: the profile's names, --demos, --workers,
+    --dask-address, that --out can be written and belongs to this run, and that no other run
+    is writing it.  Progress: bars in a terminal, a line at least every 30 s otherwise.
+    Ctrl-C stops the run; finished trials are kept and --resume continues it.
+    """
+    if verbose:  # the stage lines that go to the Prefect API, on the console too
+        os.environ["PREFECT_LOGGING_HANDLERS_CONSOLE_LEVEL"] = "INFO"
+        os.environ["DASK_LOGGING__DISTRIBUTED"] = "info"
+    if store is not None:
+        os.environ["ERTCHD_STORE"] = store
+    import flows  # noqa: F401  (the store location, before the checks below)
+    from ertchd.demo import UserDemoError
+    from flows._rundir import RunLock, check_run_dir
+
+    try:
+        profile_arg, seed, prof = _run_settings(profile, out, seed, resume, task)
+        _check_run_inputs(prof, until, demos, tracker, scene, workers, dask_address)
+        out = _run_dir(out, prof.name)
+        check_run_dir(out, prof.to_dict(), seed)
+        lock = RunLock(out).acquire()
+    except UserDemoError as exc:
+        raise CliError(f"--demos {demos}: {exc}") from None
+    except ValueError as exc:  # RunFolderError, or a bad --profile next to --resume
+        raise CliError(str(exc)) from None
+    stopped = (f"stopped: finished stages and trials are kept; continue with `ertchd run --resume "
+               f"--out {out}" + (f" --demos {demos}" if demos else "")
+               + "".join(f" --scene {f}" for f in scene or ()) + "`")
+    flow_args = {"profile": profile_arg, "seed": seed, "out": str(out), "dask_address": dask_address,
+                 "workers": workers, "demos": str(demos) if demos else None, "tracker": tracker.value,
+                 "until": until, "scenes": [str(f) for f in scene] if scene else None}
+    try:
+        result = _run_flow(lock, out, prof.to_dict(), seed, flow_args, stopped)
+    finally:
+        lock.release()
+    _print_outputs(result)
+
+
+def _run_settings(profile: str | None, out: Path | None, seed: int | None, resume: bool,
+                  task: list[str] | None) -> tuple[str | dict[str, Any], int, Any]:
+    """The profile and seed of a run: those recorded in ``out`` with ``--resume`` (a
+    ``--profile`` or ``--seed`` that differs is refused), else the options' (default quick and
+    0), restricted to ``--task``.
+
+    Returns
+    -------
+    profile_arg : str or dict
+        The profile as the flow gets it (a name or file, or a profile as data).
+    seed : int
+    prof : ertchd.bench.Profile
+        The checked profile.
+
+    Raises
+    ------
+    CliError
+        ``--resume`` without ``--out``, a differing ``--profile`` or ``--seed``, a bad profile.
+    ValueError
+        A bad ``--profile`` next to ``--resume``, or a folder that holds no run to resume.
+    """
+    from ertchd.bench import get_profile
+    from flows._rundir import resume_settings
+
+    if resume:
+        if out is None:
+            raise CliError("--resume needs --out DIR, the run folder to continue")
+        recorded, recorded_seed = resume_settings(out)
+        if profile is not None and get_profile(profile).to_dict() != get_profile(recorded).to_dict():
+            raise CliError(f"--resume: --profile {profile} differs from the profile recorded in {out} "
+                           f"({recorded.get('name')!r}); drop --profile")
+        if seed is not None and seed != recorded_seed:
+            raise CliError(f"--resume: --seed {seed} differs from the seed recorded in {out} "
+                           f"({recorded_seed}); drop --seed")
+        profile_arg: str | dict[str, Any] = recorded
+        seed = recorded_seed
+    else:
+        profile_arg = profile or "quick"
+        seed = 0 if seed is None else seed
+    try:
+        prof = get_profile(profile_arg)
+        if task and not resume:
+            for t in task:
+                _check_task(t)
+            prof = prof.only_tasks(task)
+            profile_arg = prof.to_dict()
+    except ValueError as exc:
+        raise CliError(f"--profile: {exc}") from None
+    return profile_arg, seed, prof
+
+
+def _check_run_inputs(prof: Any, until: str, demos: Path | None, tracker: TrackBackend,
+                      scene: list[Path] | None, workers: int, dask_address: str | None) -> None:
+    """Refuse, before the first stage, what the run could not use: ``--until``, ``--demos``,
+    ``--scene``, ``--workers``, the store, ``--dask-address`` and every worker of its cluster.
+
+    Raises
+    ------
+    CliError
+        A bad ``--until``.
+    ertchd.demo.UserDemoError
+        A problem of ``--demos``.
+    ValueError
+        Anything else (a :class:`~flows._rundir.RunFolderError`, a scene file's error).
+    """
+    from flows._checks import check_dask_address, check_store, check_workers, preflight_cluster
+
+    if until not in ("experiences", "report"):
+        raise CliError(f"--until {until!r}: choose experiences or report")
+    if demos is not None:
+        from ertchd.demo import scan_user_demonstrations
+
+        scan_user_demonstrations(demos, prof.tasks, tracker=tracker.value)
+    if scene:
+        from flows.pipeline import load_scenes
+
+        load_scenes([str(f) for f in scene], prof.tasks)
+    check_workers(workers)
+    check_store(os.environ["ERTCHD_STORE"])
+    if dask_address:
+        check_dask_address(dask_address)
+        # Every worker: the same ertchd, the store, the Prefect API (one line if one lacks any).
+        preflight_cluster(dask_address, os.environ["ERTCHD_STORE"])
+
+
+def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_args: dict[str, Any],
+              stopped: str) -> dict[str, Any]:
+    """Record the run in its folder ``out`` (whose ``lock`` is held) and run the pipeline flow.
+
+    Ctrl-C and ``kill`` stop the run within seconds: ``lock`` is released and the process
+    exits with code 130 and the line ``stopped`` (:func:`~ertchd.cli._stop._stop_on_signals`).
+
+    Returns
+    -------
+    dict
+        The flow's result (``run_dir``, ``report``, ``stages``).
+    """
+    from ertchd._progress import progress_board
+    from flows._rundir import RunFolderError, open_run_dir
+
+    try:
+        open_run_dir(out, profile, seed)
+    except RunFolderError as exc:
+        raise CliError(str(exc)) from None
+    from prefect.exceptions import TerminationSignal
+
+    from flows.pipeline import pipeline  # Prefect is imported only here: the library never needs it
+
+    try:
+        with _stop_on_signals(stopped), progress_board():
+            return pipeline(**flow_args)
+    except RunFolderError as exc:
+        raise CliError(str(exc)) from None
+    except (KeyboardInterrupt, TerminationSignal):
+        # Prefect has recorded the crash by now; what is left is its exit-time clean-up,
+        # which logs and can take seconds: stop its server here and leave with one line.
+        lock.release()
+        _exit_stopped(stopped)
+
+
+def _print_outputs(result: dict[str, Any]) -> None:
+    """Where a finished run's outputs are, how to look at them and how to check them later."""
+    run_dir = Path(result["run_dir"])
+    typer.echo(f"\nrun folder:  {run_dir}")
+    if result.get("report"):
+        typer.echo(f"report:      {result['report']}")
+        typer.echo(f"figure:      {run_dir / 'report' / 'fig8.png'}")
+    typer.echo(f"recordings:  rerun {run_dir}/*/*/recordings/*.rrd   (or any single .rrd)")
+    typer.echo(f"MCAP:        {run_dir}/**/*.mcap (Foxglove, `rerun mcap convert`)")
+    typer.echo(f"check later: ertchd verify {run_dir}")
+
+
+def verify(
+    run_dir: Annotated[Path, typer.Argument(help="A run folder written by `ertchd run`.")],
+) -> None:
+    """Check a run folder against its outputs.json (every file's SHA-256); exit 1 if any differs."""
+    from flows._outputs import verify_run
+    from flows._rundir import RunFolderError
+
+    try:
+        n, problems = verify_run(run_dir)
+    except RunFolderError as exc:
+        raise CliError(str(exc)) from None
+    for line in problems:
+        typer.echo(line, err=True)
+    if problems:
+        typer.echo(f"{run_dir}: {len(problems)} of {n} file(s) missing or changed; rerun the same "
+                   "command (`ertchd run --out DIR --resume`) to restore them", err=True)
+        raise typer.Exit(1)
+    typer.echo(f"{run_dir}: all {n} files match outputs.json")
+
