@@ -122,7 +122,9 @@ def _report_run_name(parameters: dict[str, Any]) -> str:
     return f"report[{name}: {meta.get('n_trials', '?')} trials]"
 
 
-@_stage_task("report", task_run_name=_report_run_name)
+# log_prints off: OMPL's benchmark-log reader prints a line per log, which the library
+# silences with redirect_stdout; the flow's log_prints would send it to the Logs tab instead.
+@_stage_task("report", task_run_name=_report_run_name, log_prints=False)
 def report(trials_ref: FileRef, meta: dict, code: str) -> FileRef:
     """Statistics, Fig. 8, the markdown report, Planner Arena database, statistics recording."""
     from ertchd.bench import ResultStore, summary, write_report

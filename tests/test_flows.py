@@ -363,6 +363,8 @@ def test_stage_logs_and_the_run_folder_reach_the_api(smoke_runs):
         logs[r["run_dir"]] = _api_logs(fr.id, f"outputs in {r['run_dir']}")
         assert any(m.endswith(f"outputs in {r['run_dir']}") for m in logs[r["run_dir"]]), logs[r["run_dir"]]
     both = [m for ms in logs.values() for m in ms]
+    # the library's own prints stay out (OMPL's log reader: "Processing …", "Parsing data for …")
+    assert not [m for m in both if m.startswith(("Processing ", "Parsing data for "))]
     for name in STAGE_RUNS:
         assert f"{name} started" in both, name
         assert any(m.startswith(f"{name} done in ") and " s; output " in m for m in both), name
