@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ertchd._io import atomic_write_json
-from flows._refs import FileRef, output_files, sha256_path
+from flows._refs import output_files, sha256_path
 from flows._rundir import RUN_MARKER, RunFolderError, RunMarker
 
 OUTPUTS_NAME = "outputs.json"
@@ -70,19 +70,6 @@ def place_file(src: Path, dst: Path) -> str:
         shutil.copy2(src, dst)
         return "copy"
 
-
-
-def materialize(ref: FileRef, target: Path) -> Path:
-    """Place a stage output into a fresh location (no existing file is replaced); see
-    :func:`place_file`.  Run folders use :func:`publish_run`, which knows
-    which existing files the tool may replace."""
-    src = Path(ref.path)
-    target = Path(target)
-    for rel in output_files(ref):
-        s, d = (src, target) if rel == "" else (src / rel, target / rel)
-        d.parent.mkdir(parents=True, exist_ok=True)
-        place_file(s, d)
-    return target
 
 
 # ----------------------------------------------------------------------------- verification

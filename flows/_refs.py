@@ -104,8 +104,3 @@ def stage_key(stage: str, **inputs: Any) -> str:
     blob = json.dumps({"stage": stage, "code": library_digest(), **inputs}, sort_keys=True,
                       default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def stage_dir(store: Path, stage: str, key: str) -> Path:
-    """The folder of a store entry, ``<store>/<stage>/<key>``."""
-    return Path(store) / stage / key

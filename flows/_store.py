@@ -185,8 +185,6 @@ def _fetch_for_claim(final: Path, mine: Path) -> Path | None:
     return None
 
 
-fresh_dir = claim_dir
-"""The name stages used before :func:`claim_dir` (which it now is, lock included)."""
 
 
 def publish_dir(tmp: Path, final: Path) -> Path:
