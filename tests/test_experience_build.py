@@ -101,3 +101,21 @@ def test_rrtc_budget_bounds_the_build_even_without_a_first_success():
     for bad in (0, -1.0, float("nan"), True):
         with pytest.raises(ValueError, match="budget must be a positive number"):
             build_rrtc_database("hook_hang", n=1, budget=bad)
+
+
+def test_rrtc_budget_spent_in_the_scene_set_up(monkeypatch):
+    """When building an attempt's scene uses up the rest of the budget, the build stops
+    there (no plan with a time limit ≤ 0, no attempt counted)."""
+    import time
+
+    import ertchd.experience._build as build
+
+    class SlowWorld(build.World):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            time.sleep(3.0)  # longer than the whole budget
+
+    monkeypatch.setattr(build, "World", SlowWorld)
+    db, report = build_rrtc_database("box_place", n=1, seed=0, time_limit=5.0, budget=2.5)
+    assert db is None and report.out_of_budget
+    assert report.attempts == 0 and report.times == []

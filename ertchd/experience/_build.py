@@ -209,11 +209,15 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
         for p in fresh:
             if len(paths) >= n or left() <= 0:
                 break
-            report.attempts += 1
+            attempt = report.attempts + 1
             with World(p.scene) as world, PathAuditor(p.scene) as auditor:
-                res = RRTConnect().solve(planner_problem(p, world, auditor), min(time_limit, left()),
+                limit = min(time_limit, left())
+                if limit <= 0:  # the scene's set-up took what was left of the budget
+                    break
+                report.attempts = attempt
+                res = RRTConnect().solve(planner_problem(p, world, auditor), limit,
                                          seed=stream_seed(seed, "planner/rrtc-training", task,
-                                                          report.attempts))
+                                                          attempt))
             report.times.append(res.planning_time)
             if not (res.solved and res.path_valid):
                 report.failures += 1
