@@ -19,6 +19,10 @@ from ertchd.planners import CountingChecker
 from ertchd.robot import JOINT_LIMITS
 from ertchd.tasks import TASK_NAMES, problem_set, scripted_path
 from ertchd.world import ConfigurationError, PathAuditor, World, _fast
+from ertchd.world._fast._distance import _pair_lo
+from ertchd.world._fast._geometry import _element
+from ertchd.world._fast._kinematics import _body_poses, _xform
+from ertchd.world._fast._layout import _A, _B, _C, _IA, _IB, _NSCRATCH, _SC, _T_HI
 
 LO, HI = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
 
@@ -200,16 +204,16 @@ def _placed(kind: int, rng, cid):
     rot = Rotation.random(random_state=rng).as_matrix()
     if kind == _fast.BOX:
         size = rng.uniform(0.01, 0.12, 3)
-        return (_fast._element(_fast.BOX, rot, np.zeros(3), tuple(size), _fast.MARGIN), rot,
+        return (_element(_fast.BOX, rot, np.zeros(3), tuple(size), _fast.MARGIN), rot,
                 pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(size / 2).tolist(),
                                         physicsClientId=cid))
     if kind == _fast.CYL:
         r, length = rng.uniform(0.005, 0.04), rng.uniform(0.02, 0.2)
-        return (_fast._element(_fast.CYL, rot, np.zeros(3), (length, r), _fast.MARGIN), rot,
+        return (_element(_fast.CYL, rot, np.zeros(3), (length, r), _fast.MARGIN), rot,
                 pb.createCollisionShape(pb.GEOM_CYLINDER, radius=r, height=length,
                                         physicsClientId=cid))
     r, length = rng.uniform(0.005, 0.05), rng.uniform(0.0, 0.2)
-    return (_fast._element(_fast.CAP, rot, np.zeros(3), (length, r)), rot,
+    return (_element(_fast.CAP, rot, np.zeros(3), (length, r)), rot,
             pb.createCollisionShape(pb.GEOM_CAPSULE, radius=r, height=length, physicsClientId=cid))
 
 
@@ -226,12 +230,12 @@ def test_pair_bounds_bracket_pybullet(kinds):
 
     rng = np.random.default_rng(21)
     cid = pb.connect(pb.DIRECT)
-    tmp = np.empty(_fast._NSCRATCH)
+    tmp = np.empty(_NSCRATCH)
     slack = _fast.TOL + (_fast.CURVED_SLACK if _fast.CYL in kinds else 0.0)
 
     def moved(f, offset):
         g = f.copy()
-        for col in (_fast._A, _fast._B, _fast._C, _fast._IA, _fast._IB, _fast._SC):
+        for col in (_A, _B, _C, _IA, _IB, _SC):
             g[col:col + 3] += offset
         return g
 
@@ -245,7 +249,7 @@ def test_pair_bounds_bracket_pybullet(kinds):
             a, b = 0.0, 0.5  # bisection for where the bounds say they touch along d
             for _ in range(30):
                 m = (a + b) / 2
-                if _fast._pair_lo(fa, kinds[0], moved(fb, m * d), kinds[1], tmp, 1.0, -1e300) <= 0.0:
+                if _pair_lo(fa, kinds[0], moved(fb, m * d), kinds[1], tmp, 1.0, -1e300) <= 0.0:
                     a = m
                 else:
                     b = m
@@ -259,8 +263,8 @@ def test_pair_bounds_bracket_pybullet(kinds):
             d_pb = min(p[8] for p in pb.getClosestPoints(ba, bb, 0.5, physicsClientId=cid))
             pb.removeBody(ba, physicsClientId=cid)
             pb.removeBody(bb, physicsClientId=cid)
-            lo = _fast._pair_lo(fa, kinds[0], fb, kinds[1], tmp, 1.0, -1e300)
-            hi = tmp[_fast._T_HI]
+            lo = _pair_lo(fa, kinds[0], fb, kinds[1], tmp, 1.0, -1e300)
+            hi = tmp[_T_HI]
             assert d_pb - hi < slack
             if d_pb >= 0.0:
                 n_apart += 1
@@ -273,7 +277,7 @@ def test_pair_bounds_bracket_pybullet(kinds):
 
 def test_one_joint_self_pairs(scenes):
     """Self pairs whose distance depends on one joint only: those
-    :func:`_fast._self_pair_tables` leaves out keep ≥ TOL, and the others' table bounds stay
+    :func:`_fast._geometry._self_pair_tables` leaves out keep ≥ TOL, and the others' table bounds stay
     below their distance, in random and near-obstacle states."""
     p, fast, _, _, near = scenes["hook_hang"]
     g = fast._geom
@@ -286,18 +290,18 @@ def test_one_joint_self_pairs(scenes):
     assert len(tabled) >= 3
     rng = np.random.default_rng(5)
     qs = np.vstack([rng.uniform(LO, HI, (2000, 6)), near[:1000]])
-    tmp = np.empty(_fast._NSCRATCH)
+    tmp = np.empty(_NSCRATCH)
     pose = np.zeros((len(g.chain_f), 12))
     a, b = np.zeros(_fast.NF), np.zeros(_fast.NF)
 
     def lo(q, i, j):
-        _fast._xform(pose, g.elem_i[i, 1], g.elem_f[i], g.elem_i[i, 0], a)
-        _fast._xform(pose, g.elem_i[j, 1], g.elem_f[j], g.elem_i[j, 0], b)
-        return _fast._pair_lo(a, g.elem_i[i, 0], b, g.elem_i[j, 0], tmp, 1.0, -1e300)
+        _xform(pose, g.elem_i[i, 1], g.elem_f[i], g.elem_i[i, 0], a)
+        _xform(pose, g.elem_i[j, 1], g.elem_f[j], g.elem_i[j, 0], b)
+        return _pair_lo(a, g.elem_i[i, 0], b, g.elem_i[j, 0], tmp, 1.0, -1e300)
 
     least, slack = np.inf, np.inf
     for q in qs:
-        _fast._body_poses(q, g.chain_f, g.chain_i, pose)
+        _body_poses(q, g.chain_f, g.chain_i, pose)
         for i, j in g.never_close:
             least = min(least, lo(q, i, j))
         for i, j, k, t in tabled:
