@@ -75,6 +75,12 @@ Modules (private; this package exports what the World, the benchmarks and the te
     :mod:`._classify`    one state's decision and spare (steps 2–6).
     :mod:`._pack`        the kernels' inputs as one array, the work array's layout.
     :mod:`._entry`       batch, single-state, motion and chain entry points; warm-up.
+
+Editing these modules: numba's on-disk cache (``cache=True``) checks only the file that
+defines a kernel, so a cached kernel is not recompiled when something it calls or reads in
+another of these modules (a function, a constant of :mod:`._layout`) changes (a documented
+numba limitation).  After such an edit clear the cache (the ``NUMBA_CACHE_DIR`` directory, or
+the ``*.nbi`` / ``*.nbc`` files in this package's ``__pycache__``) before testing or timing.
 """
 
 from ertchd.world._fast._entry import (

@@ -78,6 +78,14 @@ def _classify(q, elem_f, elem_i, n_robot, chain_f, chain_i, pairs, params, body_
     ``tabs``: the self pairs' one-joint tables (row blocks of width NF, see :func:`pack`);
     ``boxes``: the scene elements' axis-aligned boxes by column; ``cand``: scratch for a
     group's candidate scene elements; ``group_f`` / ``group_i``: the broadphase groups.
+
+    Notes
+    -----
+    One function of ~120 lines on purpose: this is the per-state hot path.  Split into its
+    three loops (sphere centres, robot vs scene, self pairs; the running decision already
+    lives in ``tmp[_T_UND]`` / ``tmp[_T_TAU]``) it gave the same answers but was 5–10 % slower
+    per state (numba passes each of the dozen array arguments per call and does not inline
+    the loops), and about 3 % slower with ``inline="always"``, within noise but not better.
     """
     margin = params[0]
     tol = params[1]

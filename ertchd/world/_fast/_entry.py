@@ -214,38 +214,51 @@ def check_motion_grid(q0, q1, n, K, W, grid):
                         return 1, evaluated, n_und
                     undecided[n_und] = k
                     n_und += 1
-        n_todo = 0
-        n_new = 0
-        for g in range(n_gaps):
-            a = ga[g]
-            b = gb[g]
-            width = b - a
-            if width <= 1:
-                continue
-            room = spare[a] + spare[b]
-            if width <= room * n:
-                continue
-            pieces = max(2, int(math.ceil(width / max(room * n, 1.0))))
-            if pieces > width:
-                pieces = width
-            prev = a
-            for i in range(1, pieces + 1):
-                cut = b if i == pieces else a + int(round(i * width / pieces))
-                if cut <= prev:
-                    continue
-                if cut != b:
-                    todo[n_todo] = cut
-                    n_todo += 1
-                na[n_new] = prev
-                nbb[n_new] = cut
-                n_new += 1
-                prev = cut
+        n_todo, n_gaps = _refine_gaps(spare, n, ga, gb, n_gaps, na, nbb, todo)
         if n_todo == 0:
             return 0, evaluated, n_und
-        for g in range(n_new):
-            ga[g] = na[g]
-            gb[g] = nbb[g]
-        n_gaps = n_new
+
+
+
+@njit(cache=True)
+def _refine_gaps(spare, n, ga, gb, n_gaps, na, nbb, todo):
+    """One level of :func:`check_motion_grid`'s refinement: each gap (ga[g], gb[g]) between
+    evaluated grid states is accepted when it is one grid step or its ends' spares cover it
+    (width ≤ (spare_a + spare_b) n), else split at points spaced by the expected spare (every
+    grid state when the ends have none).  The cuts to evaluate go to ``todo``, the new gaps to
+    ``ga`` / ``gb`` (``na`` / ``nbb``: scratch); returns (number of cuts, number of gaps)."""
+    n_todo = 0
+    n_new = 0
+    for g in range(n_gaps):
+        a = ga[g]
+        b = gb[g]
+        width = b - a
+        if width <= 1:
+            continue
+        room = spare[a] + spare[b]
+        if width <= room * n:
+            continue
+        pieces = max(2, int(math.ceil(width / max(room * n, 1.0))))
+        if pieces > width:
+            pieces = width
+        prev = a
+        for i in range(1, pieces + 1):
+            cut = b if i == pieces else a + int(round(i * width / pieces))
+            if cut <= prev:
+                continue
+            if cut != b:
+                todo[n_todo] = cut
+                n_todo += 1
+            na[n_new] = prev
+            nbb[n_new] = cut
+            n_new += 1
+            prev = cut
+    if n_todo == 0:
+        return 0, n_new
+    for g in range(n_new):
+        ga[g] = na[g]
+        gb[g] = nbb[g]
+    return n_todo, n_new
 
 
 def grid_size(geom_limits: np.ndarray, radii: np.ndarray, resolution: float) -> int:

@@ -205,23 +205,71 @@ def compile_geometry(urdf: str, scene: SceneSpec, self_pairs: set[frozenset[str]
     ------
     UnsupportedGeometryError
         A shape the fast path cannot bound (the caller falls back to PyBullet).
+
+    Notes
+    -----
+    Step by step: the URDF's bodies and joints (:func:`_parse_chain`); the robot's collision
+    elements in their bodies' frames, the body chain and its bounding spheres
+    (:func:`_robot_elements`, :func:`_chain_arrays`); the static elements (effective body 0,
+    :func:`_effective_body`); the scene's elements (:func:`_scene_elements`); the checked
+    self pairs, the broadphase groups (:func:`_groups`), the static clearance, the sweep
+    weights and the one-joint self-pair tables.
     """
     if limits is None:
         limits = JOINT_LIMITS
     limits = np.asarray(limits, dtype=np.float64)
     root = ET.fromstring(urdf)
     links = [ln.get("name") for ln in root.findall("link")]
-    joints = root.findall("joint")
+    chain, body_of, body_from_link = _parse_chain(root, links)
+    rows, irows = _robot_elements(root, links, body_of, body_from_link)
+    chain_f, chain_i = _chain_arrays(chain, rows, irows)
+    # Static elements: those whose effective body is the base (on the base, or a
+    # capsule/cylinder on J1's axis, rotation-invariant about it).
+    effective = [_effective_body(row, kind_body[0], kind_body[1], chain_f, chain_i)
+                 for row, kind_body in zip(rows, irows, strict=True)]
+    for i, eff in enumerate(effective):
+        if eff == 0:
+            irows[i][3] = 1
+    n_robot = len(rows)
+    scene_rows, scene_irows = _scene_elements(scene)
+    elem_f = np.ascontiguousarray(np.array(rows + scene_rows, dtype=np.float64))
+    elem_i = np.ascontiguousarray(np.array(irows + scene_irows, dtype=np.int64))
+
+    pairs = []
+    for i in range(n_robot):
+        for j in range(i + 1, n_robot):
+            a, b = links[elem_i[i, _LINK]], links[elem_i[j, _LINK]]
+            if frozenset((a, b)) in self_pairs:
+                pairs.append((i, j))
+    pairs_arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    group_f, group_i = _groups(elem_f, elem_i, n_robot)
+    static = static_scene_clearance(elem_f, elem_i, n_robot, chain_f, chain_i)
+    body_w, pair_w = _sweep_weights(elem_f, elem_i, n_robot, chain_f, chain_i, pairs_arr)
+    keep, joint, tables = _self_pair_tables(elem_f, elem_i, chain_f, chain_i, pairs_arr, pair_w,
+                                            effective, limits)
+    return CompiledGeometry(elem_f, elem_i, n_robot, chain_f, chain_i, pairs_arr[keep], static,
+                            body_w, pair_w[keep], links, pairs_arr[~keep], joint[keep],
+                            [t for t, k in zip(tables, keep, strict=True) if k], group_f, group_i)
+
+
+_Chain = list[tuple[int, int, np.ndarray, np.ndarray, np.ndarray]]
+"""Bodies in order: (parent body, q index, rotation and translation from the parent body,
+joint axis); the base first, as (-1, -1, I, 0, 0)."""
+
+
+def _parse_chain(root: ET.Element, links: list[str]
+                 ) -> tuple[_Chain, dict[str, int], dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The URDF's bodies: the base and every revolute joint's child; fixed joints fold into
+    their parent.  Returns the chain, each link's body and each link's pose in its body."""
     parent_of: dict[str, tuple[str, ET.Element]] = {}
-    for j in joints:
+    for j in root.findall("joint"):
         parent_of[j.find("child").get("link")] = (j.find("parent").get("link"), j)
     base = [ln for ln in links if ln not in parent_of]
     if len(base) != 1:
         raise UnsupportedGeometryError(f"URDF must have one root link, got {base}")
-    # Bodies: the base and every revolute joint's child; fixed joints fold into their parent.
     body_of: dict[str, int] = {base[0]: 0}
     body_from_link: dict[str, tuple[np.ndarray, np.ndarray]] = {base[0]: (np.eye(3), np.zeros(3))}
-    chain = [(-1, -1, np.eye(3), np.zeros(3), np.zeros(3))]
+    chain: _Chain = [(-1, -1, np.eye(3), np.zeros(3), np.zeros(3))]
     q_index = 0
     pending = [ln for ln in links if ln != base[0]]
     while pending:
@@ -253,8 +301,14 @@ def compile_geometry(urdf: str, scene: SceneSpec, self_pairs: set[frozenset[str]
             raise UnsupportedGeometryError("URDF link tree is not connected")
     if q_index != 6:
         raise UnsupportedGeometryError(f"expected 6 revolute joints, got {q_index}")
+    return chain, body_of, body_from_link
 
-    # Robot elements, grouped by body.
+
+def _robot_elements(root: ET.Element, links: list[str], body_of: dict[str, int],
+                    body_from_link: dict[str, tuple[np.ndarray, np.ndarray]]
+                    ) -> tuple[list[np.ndarray], list[list[int]]]:
+    """The robot's collision elements in their bodies' frames, sorted by body then link:
+    float rows and int rows [kind, body, link, static (0 here), exact]."""
     rows, irows = [], []
     for ln_el in root.findall("link"):
         name = ln_el.get("name")
@@ -266,8 +320,13 @@ def compile_geometry(urdf: str, scene: SceneSpec, self_pairs: set[frozenset[str]
             kind = _kind_of(col.find("geometry"))
             irows.append([kind, body_of[name], links.index(name), 0, int(kind != CYL)])
     order = sorted(range(len(rows)), key=lambda i: (irows[i][1], irows[i][2]))  # body, link
-    rows = [rows[i] for i in order]
-    irows = [irows[i] for i in order]
+    return [rows[i] for i in order], [irows[i] for i in order]
+
+
+def _chain_arrays(chain: _Chain, rows: list[np.ndarray], irows: list[list[int]]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The chain as kernel rows (n_bodies, NCF) and (n_bodies, 4), each body's bounding
+    sphere (around its elements' mean sphere centre) and element range included."""
     n_bodies = len(chain)
     chain_f = np.zeros((n_bodies, NCF))
     chain_i = np.zeros((n_bodies, 4), dtype=np.int64)
@@ -285,16 +344,13 @@ def compile_geometry(urdf: str, scene: SceneSpec, self_pairs: set[frozenset[str]
             chain_f[b, _CF_SC:_CF_SC + 3] = c
             chain_f[b, _CF_SR] = max(np.linalg.norm(rows[i][_SC:_SC + 3] - c) + rows[i][_SR]
                                      for i in members)
-    # Static elements: those whose effective body is the base (on the base, or a
-    # capsule/cylinder on J1's axis, rotation-invariant about it).
-    effective = [_effective_body(row, kind_body[0], kind_body[1], chain_f, chain_i)
-                 for row, kind_body in zip(rows, irows, strict=True)]
-    for i, eff in enumerate(effective):
-        if eff == 0:
-            irows[i][3] = 1
-    n_robot = len(rows)
+    return chain_f, chain_i
 
-    # Scene elements in the world (= base) frame.
+
+def _scene_elements(scene: SceneSpec) -> tuple[list[np.ndarray], list[list[int]]]:
+    """The scene's shapes as element rows in the world (= base) frame, with their
+    axis-aligned boxes."""
+    rows, irows = [], []
     for s in scene.shapes:
         rot = Rotation.from_quat(s.quaternion_xyzw).as_matrix()  # xyzw, like PyBullet
         if s.kind == "box":
@@ -306,24 +362,20 @@ def compile_geometry(urdf: str, scene: SceneSpec, self_pairs: set[frozenset[str]
         else:
             raise UnsupportedGeometryError(f"scene shape {s.name!r}: no distance bound for "
                                            f"kind {s.kind!r}")
-    for row in rows[n_robot:]:
+    for row in rows:
         # the element's box (its cover for a cylinder) bounds it: |R| h around the centre
         reach = np.abs(row[_ROT:_ROT + 9].reshape(3, 3)) @ row[_H:_H + 3] + row[_RND]
         row[_BLO:_BLO + 3] = row[_C:_C + 3] - reach
         row[_BHI:_BHI + 3] = row[_C:_C + 3] + reach
-    elem_f = np.ascontiguousarray(np.array(rows, dtype=np.float64))
-    elem_i = np.ascontiguousarray(np.array(irows, dtype=np.int64))
+    return rows, irows
 
-    pairs = []
-    for i in range(n_robot):
-        for j in range(i + 1, n_robot):
-            a, b = links[elem_i[i, _LINK]], links[elem_i[j, _LINK]]
-            if frozenset((a, b)) in self_pairs:
-                pairs.append((i, j))
-    pairs_arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
-    # Groups for the scene broadphase: each body's moving elements, with a bounding sphere in
-    # its frame.  (One group per link instead, e.g. the gripper apart from the held object,
-    # measured slower: more broadphase scans than pairs saved.)
+
+def _groups(elem_f: np.ndarray, elem_i: np.ndarray, n_robot: int
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Groups for the scene broadphase: each body's moving elements, with a bounding sphere in
+    its frame; shapes (n_groups, 4) and (n_groups, 3).  (One group per link instead, e.g. the
+    gripper apart from the held object, measured slower: more broadphase scans than pairs
+    saved.)"""
     group_f, group_i = [], []
     for i in range(n_robot):
         if elem_i[i, _STATIC]:
@@ -337,16 +389,7 @@ def compile_geometry(urdf: str, scene: SceneSpec, self_pairs: set[frozenset[str]
         c = np.mean([elem_f[e, _SC:_SC + 3] for e in members], axis=0)
         group_f.append([*c, max(np.linalg.norm(elem_f[e, _SC:_SC + 3] - c) + elem_f[e, _SR]
                                 for e in members)])
-    static = static_scene_clearance(elem_f, elem_i, n_robot, chain_f, chain_i)
-    body_w, pair_w = _sweep_weights(elem_f, elem_i, n_robot, chain_f, chain_i, pairs_arr)
-    keep, joint, tables = _self_pair_tables(elem_f, elem_i, chain_f, chain_i, pairs_arr, pair_w,
-                                            effective, limits)
-    return CompiledGeometry(elem_f, elem_i, n_robot, chain_f, chain_i, pairs_arr[keep], static,
-                            body_w, pair_w[keep], links, pairs_arr[~keep], joint[keep],
-                            [t for t, k in zip(tables, keep, strict=True) if k],
-                            np.array(group_f).reshape(-1, 4),
-                            np.array(group_i, dtype=np.int64).reshape(-1, 3))
-
+    return np.array(group_f).reshape(-1, 4), np.array(group_i, dtype=np.int64).reshape(-1, 3)
 
 def _on_axis(row: np.ndarray, kind: int, point: np.ndarray, axis: np.ndarray) -> bool:
     """True when element ``row`` (a capsule or cylinder, coordinates in some frame) is
