@@ -181,7 +181,7 @@ def test_compiled_geometry_comes_from_the_urdf(scenes):
     too; the base and the J1 column are the parts that never move."""
     import xml.etree.ElementTree as ET
 
-    from ertchd.world._world import robot_urdf_with_held_object
+    from ertchd.world._pybullet_scene import robot_urdf_with_held_object
 
     for task in TASK_NAMES:
         p, fast, _, _, _ = scenes[task]

@@ -183,7 +183,7 @@ def test_start_goal_poses_match_fk(nominal):
 
 
 def test_held_object_urdf_is_plain_numbers():
-    from ertchd.world._world import robot_urdf_with_held_object
+    from ertchd.world._pybullet_scene import robot_urdf_with_held_object
 
     text = robot_urdf_with_held_object(build_scene("hook_hang", 0))
     assert "held_object" in text and "np." not in text

@@ -3,7 +3,9 @@
 The tasks built from these scenes, and the problems posed in them, are :mod:`ertchd.tasks`.
 """
 
+from ertchd.world._auditor import PathAuditor
 from ertchd.world._planning import planner_problem
+from ertchd.world._pybullet_scene import held_object_clearance
 from ertchd.world._render import render_scene
 from ertchd.world._spec import (
     HeldObject,
@@ -14,13 +16,7 @@ from ertchd.world._spec import (
     cylinder,
     spec_vector,
 )
-from ertchd.world._world import (
-    BaseIntersectionError,
-    ConfigurationError,
-    PathAuditor,
-    World,
-    held_object_clearance,
-)
+from ertchd.world._world import BaseIntersectionError, ConfigurationError, World
 
 __all__ = [
     "BaseIntersectionError",

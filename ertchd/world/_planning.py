@@ -8,7 +8,8 @@ import numpy as np
 
 from ertchd.planners import JointSpace, Problem
 from ertchd.robot import JOINT_LIMITS
-from ertchd.world._world import PathAuditor, World
+from ertchd.world._auditor import PathAuditor
+from ertchd.world._world import World
 
 
 class PosedProblem(Protocol):

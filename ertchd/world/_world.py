@@ -49,43 +49,25 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ertchd.planners import CheckCounts
-from ertchd.robot import A2, D4, D6, JOINT_LIMITS, LINK_NAMES, TOOL_LENGTH, urdf_text
+from ertchd.robot import A2, D4, D6, JOINT_LIMITS, TOOL_LENGTH
 from ertchd.world._pb import connect_direct, pb
-from ertchd.world._spec import SceneSpec, Shape
+from ertchd.world._pybullet_scene import (
+    _HELD_IGNORES,
+    _IGNORED_SELF_PAIRS,
+    HELD_OBJECT_LINK,
+    LINK_INDEX,
+    checked_self_pairs,
+    create_scene_body,
+    robot_urdf_with_held_object,
+)
+from ertchd.world._spec import SceneSpec
 
-# PyBullet link indices (base_link is -1).
-LINK_INDEX = {name: i - 1 for i, name in enumerate(LINK_NAMES)}
-HELD_OBJECT_LINK = len(LINK_NAMES) - 1
-"""Link index of the held object when the scene has one (appended after ``tcp``)."""
-
-# Pairs that touch by construction: the wrist/flange/gripper stack and what it holds.
-_IGNORED_SELF_PAIRS = (("link5", "flange"), ("link5", "gripper"), ("link6", "gripper"),
-                       ("link6", "tcp"), ("flange", "tcp"))
-_HELD_IGNORES = ("link6", "flange", "gripper", "tcp")
 _ARM_JOINTS = list(range(6))
 _CONTACT_BREAKING_THRESHOLD = 1e-6
 _LOWER = JOINT_LIMITS[:, 0].tolist()
 _UPPER = JOINT_LIMITS[:, 1].tolist()
-
-
-def checked_self_pairs(held_object: bool) -> set[frozenset[str]]:
-    """Link-name pairs the World checks for self-collision: every pair except parent/child
-    (PyBullet's ``URDF_USE_SELF_COLLISION_EXCLUDE_PARENT`` on this serial chain) and the
-    pairs switched off in :meth:`World._build`."""
-    names = list(LINK_NAMES) + (["held_object"] if held_object else [])
-    ignored = {frozenset(p) for p in _IGNORED_SELF_PAIRS}
-    if held_object:
-        ignored |= {frozenset(("held_object", o)) for o in _HELD_IGNORES}
-    out = set()
-    for i, a in enumerate(names):
-        for j in range(i + 2, len(names)):  # j = i + 1 is the child of i
-            pair = frozenset((a, names[j]))
-            if pair not in ignored:
-                out.add(pair)
-    return out
 
 
 class BaseIntersectionError(ValueError):
@@ -96,84 +78,9 @@ class ConfigurationError(ValueError):
     """A joint configuration is malformed (shape, NaN, outside the joint limits)."""
 
 
-def _rpy_xyz(quaternion_xyzw: tuple[float, ...]) -> tuple[float, float, float]:
-    """URDF roll-pitch-yaw (fixed axes x, y, z) of an xyzw quaternion, as plain floats."""
-    return tuple(float(v) for v in Rotation.from_quat(quaternion_xyzw).as_euler("xyz"))
-
-
-def _geometry_xml(s: Shape) -> str:
-    if s.kind == "box":
-        return f'<box size="{s.size[0]} {s.size[1]} {s.size[2]}"/>'
-    return f'<cylinder radius="{s.size[0]}" length="{s.size[1]}"/>'
-
-
-def robot_urdf_with_held_object(scene: SceneSpec) -> str:
-    """The robot URDF with the scene's held object appended as a link fixed to ``tcp``."""
-    text = urdf_text()
-    if scene.held_object is None:
-        return text
-    parts = ['  <link name="held_object">\n    <inertial><mass value="0.2"/>'
-             '<inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/>'
-             "</inertial>\n"]
-    for s in scene.held_object.shapes:
-        r, p, y = _rpy_xyz(s.quaternion_xyzw)
-        origin = (f'<origin xyz="{s.position[0]!r} {s.position[1]!r} {s.position[2]!r}" '
-                  f'rpy="{r!r} {p!r} {y!r}"/>')
-        parts.append(f"    <collision>{origin}<geometry>{_geometry_xml(s)}</geometry>"
-                     "</collision>\n")
-        rgba = " ".join(f"{c:g}" for c in s.rgba)
-        parts.append(f'    <visual>{origin}<geometry>{_geometry_xml(s)}</geometry>'
-                     f'<material name="held_{s.name}"><color rgba="{rgba}"/></material>'
-                     "</visual>\n")
-    parts.append("  </link>\n")
-    parts.append('  <joint name="held_object_joint" type="fixed">\n'
-                 '    <parent link="tcp"/><child link="held_object"/>\n'
-                 '    <origin xyz="0 0 0" rpy="0 0 0"/>\n  </joint>\n')
-    return text.replace("</robot>\n", "".join(parts) + "</robot>\n")
-
-
 # _LAZY_FAST: ``_fast`` is imported where a World first needs it, not at the top: importing it
 # compiles (or loads from numba's cache) its signature-typed kernels, about 2 s per process,
 # which a PyBullet-only World (``fast=False``), the CLI and the flows' workers need not pay.
-_MAX_COMPOUND = 16
-"""PyBullet's createCollisionShapeArray keeps at most 16 children and silently drops the rest."""
-
-
-def create_scene_body(client: int, scene: SceneSpec) -> int:
-    """All static shapes of ``scene`` as one multibody: compound collision shapes of at most
-    16 children each, the first on the base and the others on fixed links at the origin
-    (a single compound would silently lose every shape after the 16th)."""
-    chunks = [scene.shapes[i:i + _MAX_COMPOUND] for i in range(0, len(scene.shapes), _MAX_COMPOUND)]
-    shapes = [_compound_shape(client, chunk) for chunk in chunks]
-    n = len(shapes) - 1
-    return pb.createMultiBody(
-        baseMass=0, baseCollisionShapeIndex=shapes[0], linkMasses=[0.0] * n,
-        linkCollisionShapeIndices=shapes[1:], linkVisualShapeIndices=[-1] * n,
-        linkPositions=[(0.0, 0.0, 0.0)] * n, linkOrientations=[(0.0, 0.0, 0.0, 1.0)] * n,
-        linkInertialFramePositions=[(0.0, 0.0, 0.0)] * n,
-        linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * n,
-        linkParentIndices=[0] * n, linkJointTypes=[pb.JOINT_FIXED] * n,
-        linkJointAxis=[(0.0, 0.0, 1.0)] * n, physicsClientId=client)
-
-
-def _compound_shape(client: int, shapes: tuple[Shape, ...]) -> int:
-    types, radii, half, lengths, pos, orn = [], [], [], [], [], []
-    for s in shapes:
-        if s.kind == "box":
-            types.append(pb.GEOM_BOX)
-            half.append(s.half_extents())
-            radii.append(0.0)
-            lengths.append(0.0)
-        else:
-            types.append(pb.GEOM_CYLINDER)
-            half.append((0.0, 0.0, 0.0))
-            radii.append(s.size[0])
-            lengths.append(s.size[1])
-        pos.append(s.position)
-        orn.append(s.quaternion_xyzw)
-    return pb.createCollisionShapeArray(
-        types, radii=radii, halfExtents=half, lengths=lengths, collisionFramePositions=pos,
-        collisionFrameOrientations=orn, physicsClientId=client)
 
 
 class World:
@@ -665,121 +572,3 @@ def _bisection_order(n: int) -> list[int]:
         step = half
     order.extend(i for i in range(1, n) if i not in seen)
     return order
-
-
-class PathAuditor:
-    """Independent dense re-check of a path, in a PyBullet client of its own.
-
-    It does not share state or code path with :class:`World`'s fast checker: it queries
-    ``getClosestPoints`` link by link (robot links × scene, and every enabled self pair) at
-    a finer resolution (2 mm by default).  A path counts only when this auditor accepts it.
-
-    A context manager: ``with PathAuditor(scene) as auditor:`` closes its client on the way
-    out (or call :meth:`close`).
-    """
-
-    def __init__(self, scene: SceneSpec, resolution: float = 0.002) -> None:
-        self._world = World(scene, resolution=resolution, margin=0.0, fast=False)
-        w = self._world
-        self._links = sorted(i for i in w.link_index.values() if i >= 0)
-        ignored = {frozenset((w.link_index[a], w.link_index[b])) for a, b in _IGNORED_SELF_PAIRS}
-        if scene.held_object is not None:
-            ignored |= {frozenset((HELD_OBJECT_LINK, w.link_index[o])) for o in _HELD_IGNORES}
-        parent = {i: i - 1 for i in self._links}
-        pairs = []
-        for a in [-1, *self._links]:
-            for b in self._links:
-                if b <= a or parent.get(b) == a or frozenset((a, b)) in ignored:
-                    continue
-                pairs.append((a, b))
-        self._self_pairs = pairs
-
-    def close(self) -> None:
-        """Disconnect the auditor's PyBullet client (idempotent)."""
-        self._world.close()
-
-    def __enter__(self) -> PathAuditor:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def _state_ok(self, q: np.ndarray) -> bool:
-        w = self._world
-        if np.any(q < JOINT_LIMITS[:, 0] - 1e-12) or np.any(q > JOINT_LIMITS[:, 1] + 1e-12):
-            return False
-        w._set(q)
-        cid = w.client
-        for i in self._links:
-            for p in pb.getClosestPoints(w.robot, w.obstacles, 0.0, linkIndexA=i,
-                                         physicsClientId=cid):
-                if p[8] < 0.0:
-                    return False
-        for a, b in self._self_pairs:
-            for p in pb.getClosestPoints(w.robot, w.robot, 0.0, linkIndexA=a, linkIndexB=b,
-                                         physicsClientId=cid):
-                if p[8] < 0.0:
-                    return False
-        return True
-
-    def is_valid(self, q: np.ndarray) -> bool:
-        """Re-check one configuration (the planners' validity protocol)."""
-        return self._state_ok(self._world._validate_q(q))
-
-    def check_motion(self, q0: np.ndarray, q1: np.ndarray) -> bool:
-        """Re-check the segment q0 → q1 at this auditor's resolution (q0 excluded)."""
-        a, b = self._world._validate_q(q0), self._world._validate_q(q1)
-        n = self._world.motion_steps(a, b)
-        return all(self._state_ok(a + (b - a) * (k / n)) for k in range(1, n + 1))
-
-    def audit(self, path: np.ndarray) -> tuple[bool, int]:
-        """Re-check ``path`` (k, 6); returns (valid, index of the first bad segment or -1)."""
-        path = np.asarray(path, dtype=float)
-        if path.ndim != 2 or path.shape[1] != 6 or not np.all(np.isfinite(path)):
-            raise ConfigurationError(f"path must be a finite (k, 6) array, got {path.shape}")
-        if not self._state_ok(path[0]):
-            return False, 0
-        for i, (a, b) in enumerate(zip(path[:-1], path[1:], strict=True)):
-            if not self.check_motion(a, b):
-                return False, i
-        return True, -1
-
-
-def held_object_clearance(scene: SceneSpec, tcp_poses: np.ndarray) -> np.ndarray:
-    """Clearance (m) of the scene's held object alone, carried at each TCP pose, to the scene.
-
-    For checking demonstrated hand motions, which move the object without the robot.
-
-    Parameters
-    ----------
-    scene : SceneSpec
-        Must have a held object.
-    tcp_poses : array, shape (n, 4, 4)
-        ``base_from_tcp`` poses.
-
-    Returns
-    -------
-    array, shape (n,)
-        Signed distance of the object to the nearest scene shape (negative: penetration),
-        capped at 0.1 m.
-    """
-    if scene.held_object is None:
-        raise ValueError(f"scene {scene.name!r} has no held object")
-    tcp_poses = np.asarray(tcp_poses, dtype=float)
-    if tcp_poses.ndim != 3 or tcp_poses.shape[1:] != (4, 4) or not np.all(np.isfinite(tcp_poses)):
-        raise ValueError(f"TCP poses must be a finite (n, 4, 4) array, got {tcp_poses.shape}")
-    cid = connect_direct()
-    try:
-        obstacles = create_scene_body(cid, scene)
-        held = SceneSpec("held", scene.task, scene.held_object.shapes)
-        body = create_scene_body(cid, held)
-        quats = Rotation.from_matrix(tcp_poses[:, :3, :3]).as_quat()  # xyzw, as PyBullet
-        out = np.empty(len(tcp_poses))
-        for i, (T, quat) in enumerate(zip(tcp_poses, quats, strict=True)):
-            pb.resetBasePositionAndOrientation(body, T[:3, 3].tolist(), quat.tolist(),
-                                               physicsClientId=cid)
-            pts = pb.getClosestPoints(body, obstacles, 0.1, physicsClientId=cid)
-            out[i] = min((p[8] for p in pts), default=0.1)
-        return out
-    finally:
-        pb.disconnect(cid)
