@@ -14,8 +14,8 @@ import numpy as np
 
 from ertchd._io import atomic_path
 from ertchd.world._pb import connect_direct, pb
+from ertchd.world._pybullet_scene import robot_urdf_with_held_object
 from ertchd.world._spec import SceneSpec
-from ertchd.world._world import robot_urdf_with_held_object
 
 
 def _add_visuals(cid: int, scene: SceneSpec) -> None:
