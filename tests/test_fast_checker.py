@@ -425,3 +425,31 @@ def test_ertc_same_plan_with_chain_checks():
     np.testing.assert_allclose(chained.path, stepwise.path, rtol=0, atol=1e-12)
     assert chained.tree_sizes == stepwise.tree_sizes
     assert chained.checks == stepwise.checks
+
+
+def test_kernel_cache_is_keyed_by_every_source(tmp_path):
+    """numba checks a cached kernel against its own file only: every kernel of the package
+    is cached under a folder named after a digest of all its sources, which any edit (here
+    a constant of ``_layout``) changes."""
+    import importlib
+    import shutil
+
+    from numba.core.registry import CPUDispatcher
+
+    from ertchd.world._fast import _cache
+
+    folder = tmp_path / "copy"
+    shutil.copytree(_cache.PACKAGE, folder, ignore=shutil.ignore_patterns("__pycache__"))
+    before = _cache.source_digest(folder)
+    assert before == _cache.source_digest(_cache.PACKAGE)
+    layout = folder / "_layout.py"
+    layout.write_text(layout.read_text().replace("TOL = 1e-4", "TOL = 2e-4"))
+    assert _cache.source_digest(folder) != before
+    kernels = []
+    for name in ("_classify", "_distance", "_entry", "_geometry", "_gjk", "_kinematics", "_pack"):
+        module = importlib.import_module(f"ertchd.world._fast.{name}")
+        kernels += [f for f in vars(module).values()
+                    if isinstance(f, CPUDispatcher) and f.__module__ == module.__name__]
+    assert len(kernels) > 30
+    for kernel in kernels:
+        assert f"{_cache.PREFIX}{before}" in kernel.stats.cache_path, kernel

@@ -75,60 +75,64 @@ Modules (private; this package exports what the World, the benchmarks and the te
     :mod:`._classify`    one state's decision and spare (steps 2–6).
     :mod:`._pack`        the kernels' inputs as one array, the work array's layout.
     :mod:`._entry`       batch, single-state, motion and chain entry points; warm-up.
+    :mod:`._cache`       numba's on-disk cache keyed by all of these sources.
 
-Editing these modules: numba's on-disk cache (``cache=True``) checks only the file that
-defines a kernel, so a cached kernel is not recompiled when something it calls or reads in
-another of these modules (a function, a constant of :mod:`._layout`) changes (a documented
-numba limitation).  After such an edit clear the cache (the ``NUMBA_CACHE_DIR`` directory, or
-the ``*.nbi`` / ``*.nbc`` files in this package's ``__pycache__``) before testing or timing.
+numba's on-disk cache (``cache=True``) checks only the file that defines a kernel, so a
+cached kernel would not be recompiled when something it calls or reads in another of these
+modules (a function, a constant of :mod:`._layout`) changes.  The modules are therefore
+imported with the cache pointed at a folder named after a digest of all of them
+(:func:`._cache.kernel_cache`): after any edit every kernel compiles afresh, once.
 """
 
-from ertchd.world._fast._entry import (
-    check_chain_fast,
-    check_motion_fast,
-    check_motion_grid,
-    classify_batch,
-    classify_one,
-    compile_seconds,
-    grid_size,
-    warm_up,
-)
-from ertchd.world._fast._geometry import (
-    CompiledGeometry,
-    UnsupportedGeometryError,
-    compile_geometry,
-    static_scene_clearance,
-)
-from ertchd.world._fast._layout import (
-    BADSHAPE,
-    BOX,
-    CAP,
-    COUNT_ROW,
-    COVERED,
-    CURVED_SLACK,
-    CYL,
-    DELTA,
-    EPS_INVALID,
-    FALLBACK,
-    FAST,
-    GRID_FULL,
-    INVALID,
-    MARGIN,
-    MOTION_REACH,
-    MOTIONS,
-    NCF,
-    NF,
-    NI,
-    NONFINITE,
-    PENDING,
-    PENDING_N,
-    PRECISE,
-    STATES,
-    TOL,
-    UNDECIDED,
-    VALID,
-)
-from ertchd.world._fast._pack import pack, work_shape
+from ertchd.world._fast._cache import kernel_cache
+
+with kernel_cache():  # before any kernel is defined: numba binds its cache folder then
+    from ertchd.world._fast._entry import (
+        check_chain_fast,
+        check_motion_fast,
+        check_motion_grid,
+        classify_batch,
+        classify_one,
+        compile_seconds,
+        grid_size,
+        warm_up,
+    )
+    from ertchd.world._fast._geometry import (
+        CompiledGeometry,
+        UnsupportedGeometryError,
+        compile_geometry,
+        static_scene_clearance,
+    )
+    from ertchd.world._fast._layout import (
+        BADSHAPE,
+        BOX,
+        CAP,
+        COUNT_ROW,
+        COVERED,
+        CURVED_SLACK,
+        CYL,
+        DELTA,
+        EPS_INVALID,
+        FALLBACK,
+        FAST,
+        GRID_FULL,
+        INVALID,
+        MARGIN,
+        MOTION_REACH,
+        MOTIONS,
+        NCF,
+        NF,
+        NI,
+        NONFINITE,
+        PENDING,
+        PENDING_N,
+        PRECISE,
+        STATES,
+        TOL,
+        UNDECIDED,
+        VALID,
+    )
+    from ertchd.world._fast._pack import pack, work_shape
 
 __all__ = [
     "BADSHAPE", "BOX", "CAP", "COUNT_ROW", "COVERED", "CURVED_SLACK", "CYL", "DELTA",
