@@ -383,6 +383,12 @@ def test_chain_check_equals_motion_by_motion(scenes, task):
             fallback += world.counters.fallback if world is fast else 0
     assert fallback > 0  # some chains stopped for PyBullet and went on
     answers = [fast.valid_prefix(c) == len(c) - 1 for c in chains]
+    # lists, Fortran-ordered and strided arrays: converted, the same answers
+    for c in chains[:20]:
+        want = fast.valid_prefix(c)
+        assert fast.valid_prefix(c.tolist()) == want
+        assert fast.valid_prefix(np.asfortranarray(c)) == want
+        assert fast.valid_prefix(np.repeat(c, 2, axis=0)[::2]) == want
     assert 0.1 < np.mean(answers) < 0.95  # both outcomes occur
     counting = CountingChecker(fast, fast)
     accepted = counting.valid_prefix(chains[-3])

@@ -495,6 +495,16 @@ class World:
         ConfigurationError
             When ``path`` is not (k, 6) with k ≥ 1 or holds NaN/inf (nothing is checked then).
         """
+        if self._F is not None and len(path) > 1:
+            # the compiled entry point takes a C-contiguous float64 (k, 6) array only
+            # (TypeError otherwise): the common call converts nothing
+            try:
+                result = self._chain(path, 0, self._F, self._W, self._grid)
+            except TypeError:
+                pass
+            else:
+                if result & 7 != 4:  # BADSHAPE: not 6 columns, raised below
+                    return self._chain_rest(path, result)
         path = np.ascontiguousarray(path, dtype=np.float64)
         if path.ndim != 2 or path.shape[1] != 6 or len(path) < 1:
             raise ConfigurationError(f"path must have shape (k, 6), got {path.shape}")
@@ -506,21 +516,28 @@ class World:
                 if not self.check_motion(path[m], path[m + 1]):
                     return m
             return last
-        m = 0
-        while m < last:
-            result = self._chain(path, m, self._F, self._W, self._grid)
+        if last == 0:
+            return 0
+        return self._chain_rest(path, self._chain(path, 0, self._F, self._W, self._grid))
+
+    def _chain_rest(self, path: np.ndarray, result: int) -> int:
+        """:meth:`valid_prefix` from the chain entry point's first answer on: motions left to
+        PyBullet (or a larger grid) are finished here and the chain goes on after them."""
+        last = len(path) - 1
+        while True:
             m, code = result >> 3, result & 7
             if code == 0:  # accepted up to the end
                 return last
             if code <= 2:  # rejected, or outside the joint limits
                 return m
-            if code <= 4:  # not finite (3) or not 6 values (4; excluded above)
+            if code <= 4:  # not finite (3) or not 6 values (4; excluded by the caller)
                 raise ConfigurationError(f"path contains NaN/inf: {path}")
             # PENDING or GRID_FULL: this motion's rest is for PyBullet / a larger grid
             if not self._check_motion_rest(path[m], path[m + 1], code):
                 return m
-            m += 1
-        return last
+            if m + 1 == last:
+                return last
+            result = self._chain(path, m + 1, self._F, self._W, self._grid)
 
     def check_path(self, path: np.ndarray) -> bool:
         """True when every waypoint and every segment of ``path`` (k, 6) is valid."""
