@@ -495,30 +495,24 @@ class World:
         ConfigurationError
             When ``path`` is not (k, 6) with k ≥ 1 or holds NaN/inf (nothing is checked then).
         """
-        if self._F is not None and len(path) > 1:
-            # the compiled entry point takes a C-contiguous float64 (k, 6) array only
-            # (TypeError otherwise): the common call converts nothing
-            try:
-                result = self._chain(path, 0, self._F, self._W, self._grid)
-            except TypeError:
-                pass
-            else:
-                if result & 7 != 4:  # BADSHAPE: not 6 columns, raised below
-                    return self._chain_rest(path, result)
-        path = np.ascontiguousarray(path, dtype=np.float64)
-        if path.ndim != 2 or path.shape[1] != 6 or len(path) < 1:
-            raise ConfigurationError(f"path must have shape (k, 6), got {path.shape}")
-        last = len(path) - 1
         if self._F is None:
+            path = _as_chain(path)
             if not np.all(np.isfinite(path)):
                 raise ConfigurationError(f"path contains NaN/inf: {path}")
-            for m in range(last):
+            for m in range(len(path) - 1):
                 if not self.check_motion(path[m], path[m + 1]):
                     return m
-            return last
-        if last == 0:
-            return 0
-        return self._chain_rest(path, self._chain(path, 0, self._F, self._W, self._grid))
+            return len(path) - 1
+        # the compiled entry point takes a C-contiguous float64 (k, 6) array only (TypeError
+        # otherwise): the common call converts nothing
+        try:
+            result = self._chain(path, 0, self._F, self._W, self._grid)
+        except TypeError:
+            path = _as_chain(path)
+            result = self._chain(path, 0, self._F, self._W, self._grid)
+        if len(path) == 0 or result & 7 == 4:  # no rows, or BADSHAPE: not 6 columns
+            raise ConfigurationError(f"path must have shape (k, 6), got {np.shape(path)}")
+        return self._chain_rest(path, result)
 
     def _chain_rest(self, path: np.ndarray, result: int) -> int:
         """:meth:`valid_prefix` from the chain entry point's first answer on: motions left to
@@ -565,6 +559,14 @@ class World:
             T[:3, 3] = pos
             out[name] = T
         return out
+
+
+def _as_chain(path: object) -> np.ndarray:
+    """path as a C-contiguous float64 (k, 6) array, k ≥ 1 (ConfigurationError otherwise)."""
+    out = np.ascontiguousarray(path, dtype=np.float64)
+    if out.ndim != 2 or out.shape[1] != 6 or len(out) < 1:
+        raise ConfigurationError(f"path must have shape (k, 6), got {out.shape}")
+    return out
 
 
 def _as_vector(q: object) -> np.ndarray:

@@ -335,12 +335,13 @@ def check_chain_fast(path, start, K, W, grid):
     ``start`` on is accepted; otherwise ``m`` is the motion that stopped the chain and code
     that motion's answer (1 rejected, 2 outside the joint limits, 5 PENDING, 6 GRID_FULL;
     see :func:`check_motion_fast`; the caller resolves 5 and 6 and goes on from ``m + 1``).
-    3 (NONFINITE, ``m`` = 0) or 4 (BADSHAPE) when the path is not finite or not (k, 6):
-    nothing is counted then.  One call replaces a Python call per motion.
+    3 (NONFINITE, ``m`` = 0) or 4 (BADSHAPE) when the rows from ``start`` on are not finite
+    or the path is not (k, 6): nothing is counted then (a resumed call's earlier rows were
+    scanned by the first).  One call replaces a Python call per motion.
     """
     if path.shape[1] != 6:
         return BADSHAPE
-    for r in range(path.shape[0]):
+    for r in range(start, path.shape[0]):
         for i in range(6):
             if not math.isfinite(path[r, i]):
                 return NONFINITE
