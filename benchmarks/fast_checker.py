@@ -16,7 +16,10 @@ Sections (each prints figures and ratios new / old, measured in the same run on 
 ``planning``
     RRT-Connect and ERTC-HD on the first ``--problems`` nominal problems per task, seeds
     0..``--seeds``-1, with ``World(fast=False)`` and ``World()``: success (path passes the
-    auditor), planning time, states and motions checked per second.  ERTC-HD's database here
+    auditor), planning time, states and motions checked per second.  Then the same search
+    with the fast path: capped at the PyBullet-only run's iterations (``max_iterations``),
+    the planner makes the same calls and gets the same answers, so the CPU time ratio is
+    the speed-up of planning on identical work (checked: the same trees and paths).  ERTC-HD's database here
     is the task's scripted solutions of the *other* nominal targets (leave-one-out), so the
     section needs no pipeline run.
 ``trials``
@@ -182,58 +185,91 @@ def _leave_one_out_database(task: str, skip: int):
     return ExperienceDatabase(np.array(paths), sources="human", tasks=task, channels="mocap", seeds=0)
 
 
+def _plan_once(planner, p, fast: bool, limit: float, seed: int, cap: int | None = None) -> dict:
+    """One planning run (re-check by the auditor afterwards, untimed) and what it did."""
+    from ertchd.planners import validate_path
+    from ertchd.world import planner_problem
+
+    planner.validate = False  # the auditor's re-check below is not planning
+    with World(p.scene, fast=fast) as world:
+        posed = planner_problem(p, world)
+        cpu0 = _clock()
+        res = planner.solve(posed, limit, seed, max_iterations=cap)
+        cpu = _clock() - cpu0
+        c = world.counters
+        solved = res.solved
+        if solved:
+            with PathAuditor(p.scene) as auditor:
+                solved = validate_path(res.path, auditor, auditor, space=posed.space,
+                                       start=p.start, goal=p.goal).valid
+        return {"solved": bool(solved), "time": res.planning_time, "states": c.states,
+                "motions": c.motions, "fallback": c.fallback, "covered": c.covered, "cpu": cpu,
+                "iterations": res.iterations, "trees": res.info.get("trees"), "path": res.path}
+
+
+def _same_search(old: dict, new: dict) -> bool:
+    """Whether the capped fast-path run repeated the PyBullet-only run's search: each of its
+    trees starts with the old tree's nodes and parents (a run stopped by the clock may end
+    inside an iteration the capped run completes), and the same path when old solved."""
+    if old["path"] is not None and (new["path"] is None
+                                    or not np.array_equal(old["path"], new["path"])):
+        return False
+    for (n_old, p_old), (n_new, p_new) in zip(old["trees"] or (), new["trees"] or (), strict=True):
+        k = len(n_old)
+        if len(n_new) < k or not (np.array_equal(n_new[:k], n_old) and np.array_equal(p_new[:k], p_old)):
+            return False
+    return True
+
+
 def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float],
                      planners: tuple[str, ...] = ("RRT-Connect", "ERTC-HD")) -> None:
-    from ertchd.planners import ERTC, RRTConnect, validate_path
-    from ertchd.world import planner_problem
+    from ertchd.planners import ERTC, RRTConnect
 
     print(f"\n== planning (first {n_problems} nominal problems per task, seeds 0..{n_seeds - 1}; "
           f"time limits {limits})")
-    print("  states/s: states evaluated per second of planning time (wall clock, as the planners "
+    print("  old / new: PyBullet-only / fast path, each with the time limit; same: the fast path "
+          "capped at the old run's iterations (max_iterations), so it repeats the old run's search;\n"
+          "  states/s: states evaluated per second of planning time (wall clock, as the planners "
           "measure it); cpu: per CPU second of this process in planning (the auditor's re-check "
           "runs after, untimed; robust to the machine's load);\n  covered/s: states the PyBullet-only check "
           "evaluates for the same calls (an accepted motion's whole dense grid)")
     print(f"{'task':<11} {'planner':<12} {'checker':<5} {'solved':>7} {'t_mean[s]':>9} "
           f"{'states/s':>9} {'states/cpu-s':>12} {'covered/s':>10} {'motions/s':>9} "
-          f"{'states':>8} {'fallback':>8}")
+          f"{'states':>8} {'fallback':>8} {'iter/cpu-s':>10}")
     for task in TASK_NAMES:
         problems = problem_set(task, "condition2").problems[:n_problems]
         dbs = {p.target: _leave_one_out_database(task, p.target) for p in problems}
         for pname in planners:
+            def make(p, pname=pname, dbs=dbs):
+                return RRTConnect() if pname == "RRT-Connect" else ERTC(dbs[p.target])
+
+            runs: dict[str, list[dict]] = {"old": [], "new": [], "same": []}
+            for p in problems:
+                for seed in range(n_seeds):
+                    old = _plan_once(make(p), p, False, limits[task], seed)
+                    runs["old"].append(old)
+                    runs["new"].append(_plan_once(make(p), p, True, limits[task], seed))
+                    cap = old["iterations"] or None  # 0: the mapped experience, no iterations
+                    runs["same"].append(_plan_once(make(p), p, True, 10 * limits[task], seed, cap))
             stats = {}
-            for checker in ("old", "new"):
-                rows = []
-                for p in problems:
-                    for seed in range(n_seeds):
-                        planner = RRTConnect() if pname == "RRT-Connect" else ERTC(dbs[p.target])
-                        planner.validate = False  # the auditor's re-check below is not planning
-                        with World(p.scene, fast=checker == "new") as world:
-                            posed = planner_problem(p, world)
-                            cpu0 = _clock()
-                            res = planner.solve(posed, limits[task], seed)
-                            cpu = _clock() - cpu0
-                            c = world.counters
-                            solved = res.solved
-                            if solved:
-                                with PathAuditor(p.scene) as auditor:
-                                    solved = validate_path(res.path, auditor, auditor,
-                                                           space=posed.space, start=p.start,
-                                                           goal=p.goal).valid
-                            rows.append((bool(solved), res.planning_time, c.states, c.motions,
-                                         c.fallback, c.covered, cpu))
-                solved = sum(r[0] for r in rows)
-                t = sum(r[1] for r in rows)
-                states, motions, fb, covered = (sum(r[i] for r in rows) for i in (2, 3, 4, 5))
-                cpu = sum(r[6] for r in rows)
-                stats[checker] = (solved, t / len(rows), states / t, motions / t, covered / t,
-                                  states / cpu)
-                print(f"{task:<11} {pname:<12} {checker:<5} {solved:>3}/{len(rows):<3} "
-                      f"{t / len(rows):9.2f} {states / t:9.0f} {states / cpu:12.0f} "
-                      f"{covered / t:10.0f} {motions / t:9.0f} {states:8d} {fb:8d}")
-            o, n = stats["old"], stats["new"]
-            print(f"{'':<11} {'':<12} ratio new/old: time {n[1] / o[1]:.3f}, states/s "
-                  f"{n[2] / o[2]:.1f} (per CPU second {n[5] / o[5]:.1f}), covered states/s "
-                  f"{n[4] / o[4]:.1f}, motions/s {n[3] / o[3]:.1f}, solved {n[0]} vs {o[0]}")
+            for checker, rows in runs.items():
+                tot = {k: sum(r[k] for r in rows) for k in ("solved", "time", "states", "motions",
+                                                            "fallback", "covered", "cpu", "iterations")}
+                t, cpu = tot["time"], tot["cpu"]
+                stats[checker] = tot
+                print(f"{task:<11} {pname:<12} {checker:<5} {tot['solved']:>3}/{len(rows):<3} "
+                      f"{t / len(rows):9.2f} {tot['states'] / t:9.0f} {tot['states'] / cpu:12.0f} "
+                      f"{tot['covered'] / t:10.0f} {tot['motions'] / t:9.0f} {tot['states']:8d} "
+                      f"{tot['fallback']:8d} {tot['iterations'] / cpu:10.0f}")
+            o, n, sm = stats["old"], stats["new"], stats["same"]
+            same = sum(_same_search(a, b) for a, b in zip(runs["old"], runs["same"], strict=True))
+            print(f"{'':<11} {'':<12} ratio new/old: time {n['time'] / o['time']:.3f}, states per CPU "
+                  f"second {(n['states'] / n['cpu']) / (o['states'] / o['cpu']):.1f}, covered states/s "
+                  f"{(n['covered'] / n['time']) / (o['covered'] / o['time']):.1f}, solved {n['solved']} vs "
+                  f"{o['solved']}")
+            print(f"{'':<11} {'':<12} same search: {same}/{len(runs['old'])} runs repeat the old "
+                  f"search; CPU {o['cpu']:.2f} s old vs {sm['cpu']:.3f} s fast = {o['cpu'] / sm['cpu']:.1f}× "
+                  f"faster planning; states evaluated old {o['states']} vs fast {sm['states']}")
 
 
 def _scripted_databases(folder) -> tuple[dict[str, str], dict[str, str]]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 
 import numpy as np
 import pytest
@@ -581,3 +582,44 @@ def test_node_buffer_nearest_is_the_exact_nearest_first_on_ties():
     tree.add(pts[10], 0)  # a duplicate of node 10: the first one wins
     assert tree.nearest(pts[10]) == 10
     assert tree.nearest(np.asfortranarray(pts)[42]) == 42  # a strided row is fine
+
+
+class SlowWall2D(Wall2D):
+    """The same answers as `Wall2D`, each state check ~20 µs slower."""
+
+    def free(self, q: np.ndarray) -> bool:
+        t_end = time.perf_counter() + 2e-5
+        while time.perf_counter() < t_end:
+            pass
+        return super().free(q)
+
+
+@pytest.mark.parametrize("kind", ["rrtc", "ertc", "gmrrrt"])
+def test_an_iteration_cap_gives_the_same_search_whatever_the_checker_speed(kind: str) -> None:
+    """With ``max_iterations`` a search stops after the same work: the same trees from a
+    fast and a slow checker with the same answers, the shorter run's trees a prefix of the
+    longer's, and the stop reported as the iteration limit."""
+    start, goal = [0.1, 0.3], [0.9, 0.3]
+    fast, slow = (Problem(SPACE2, start, goal, w, w) for w in (Wall2D(False), SlowWall2D(False)))
+    planner = make_planner(kind)
+    a = planner.solve(fast, 30.0, seed=2, max_iterations=40)
+    b = planner.solve(slow, 30.0, seed=2, max_iterations=40)
+    c = planner.solve(fast, 30.0, seed=2, max_iterations=80)
+    assert a.status is PlanStatus.TIMEOUT and "iteration limit (40)" in a.message
+    assert a.iterations == b.iterations == 40 and c.iterations == 80
+    assert b.planning_time > a.planning_time
+    assert a.checks == b.checks
+    for (na, pa), (nb, pb), (nc, pc) in zip(a.info["trees"], b.info["trees"], c.info["trees"],
+                                             strict=True):
+        np.testing.assert_array_equal(na, nb)
+        np.testing.assert_array_equal(pa, pb)
+        np.testing.assert_array_equal(nc[: len(na)], na)
+        np.testing.assert_array_equal(pc[: len(pa)], pa)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True, "10"])
+def test_bad_iteration_caps_and_planners_without_iterations_refuse(bad) -> None:
+    with pytest.raises(ValueError, match="max_iterations must be a positive integer"):
+        RRTConnect().solve(wall_problem(), 1.0, max_iterations=bad)
+    with pytest.raises(ValueError, match="does not count iterations"):
+        OMPLPlanner("RRTConnect").solve(wall_problem(), 1.0, max_iterations=10)

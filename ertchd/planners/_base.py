@@ -9,8 +9,10 @@ loop; the time limit, input checks and re-checks live around it (``SimpleSetup``
 3. check start and goal (shape, finite, inside the joint limits, valid); a bad one ends the
    query with ``PlanStatus.INVALID_INPUT`` and a message naming it;
 4. call the planner's core ``_solve(problem, checker, rng, deadline)`` with
-   ``rng = np.random.default_rng(seed)``; it returns an `Outcome` (status, path, tree sizes,
-   iterations, message, info) and must not pass the deadline by more than one growth step;
+   ``rng = np.random.default_rng(seed)`` (and ``max_iterations=`` when the caller caps the
+   iterations, for planners with ``counts_iterations``); it returns an `Outcome` (status,
+   path, tree sizes, iterations, message, info) and must not pass the deadline by more than
+   one growth step;
 5. stop the clock (minus the core's ``bookkeeping_time``: work that is not planning, e.g.
    reading OMPL's planner data);
 6. re-check a returned path with `validate_path` and the problem's re-check checkers (the
@@ -18,6 +20,12 @@ loop; the time limit, input checks and re-checks live around it (``SimpleSetup``
 7. assemble the `PlanResult`.
 
 A planner subclasses `Planner`, sets ``name`` and writes only ``_solve``.
+
+An iteration cap (``solve(..., max_iterations=k)``, OMPL's ``IterationTerminationCondition``
+next to the time limit) stops a search after the same work on any machine: the same seed
+and checker answers give the same trees whatever the checker's speed, which is how the
+benchmarks compare checkers on one search.  Planners whose core counts its iterations set
+``counts_iterations = True`` and take the keyword; for the others a cap is a `ValueError`.
 """
 
 from __future__ import annotations
@@ -65,6 +73,14 @@ class Outcome:
     bookkeeping_time: float = 0.0
 
 
+def stop_message(iterations: int, max_iterations: float, what: str) -> str:
+    """Why an unsolved search stopped: ``"iteration limit (k) reached <what>"`` when the cap
+    was hit, else ``"time limit reached <what>"``."""
+    if iterations >= max_iterations:
+        return f"iteration limit ({iterations}) reached {what}"
+    return f"time limit reached {what}"
+
+
 def _endpoint_error(space: JointSpace, q: NDArray[np.float64], what: str,
                     checker: CountingChecker) -> str | None:
     if q.shape != (space.dim,):
@@ -102,8 +118,10 @@ class Planner(abc.ABC):
 
     name: str = "planner"
     validate: bool = True
+    counts_iterations: bool = False
 
-    def solve(self, problem: Problem, time_limit: float, seed: int = 0) -> PlanResult:
+    def solve(self, problem: Problem, time_limit: float, seed: int = 0, *,
+              max_iterations: int | None = None) -> PlanResult:
         """Plan for at most ``time_limit`` seconds with randomness from ``seed``.
 
         Parameters
@@ -114,6 +132,9 @@ class Planner(abc.ABC):
         seed : int, optional
             Seed for ``np.random.default_rng``; the same seed and a deterministic checker give
             the same path.
+        max_iterations : int, optional
+            Also stop (``PlanStatus.TIMEOUT``) once this many iterations have run, for
+            planners with ``counts_iterations``; default: the time limit alone.
 
         Returns
         -------
@@ -124,9 +145,11 @@ class Planner(abc.ABC):
         Raises
         ------
         ValueError
-            For a zero, negative, infinite or NaN ``time_limit``.
+            For a zero, negative, infinite or NaN ``time_limit``; a ``max_iterations`` that is
+            not a positive integer, or given to a planner without ``counts_iterations``.
         """
         limit = check_time_limit(time_limit)
+        cap = self._iteration_cap(max_iterations)
         t0 = time.perf_counter()
         deadline = t0 + limit
         checker = CountingChecker(problem.validity, problem.motion)
@@ -134,7 +157,11 @@ class Planner(abc.ABC):
         if msg is not None:
             out = Outcome(PlanStatus.INVALID_INPUT, message=msg)
         else:
-            out = self._solve(problem, checker, np.random.default_rng(seed), deadline)
+            rng = np.random.default_rng(seed)
+            if cap is None:
+                out = self._solve(problem, checker, rng, deadline)
+            else:
+                out = self._solve(problem, checker, rng, deadline, max_iterations=cap)
         planning_time = time.perf_counter() - t0 - out.bookkeeping_time
         info = dict(out.info)
         if out.bookkeeping_time:
@@ -168,6 +195,17 @@ class Planner(abc.ABC):
             info=info,
         )
 
+    def _iteration_cap(self, max_iterations: int | None) -> int | None:
+        if max_iterations is None:
+            return None
+        if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) \
+                or max_iterations < 1:
+            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        if not self.counts_iterations:
+            raise ValueError(f"{type(self).__name__} does not count iterations; plan without "
+                             "max_iterations (time limit only)")
+        return int(max_iterations)
+
     @abc.abstractmethod
     def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
                deadline: float) -> Outcome:
@@ -183,6 +221,10 @@ class Planner(abc.ABC):
             The only source of randomness.
         deadline : float
             ``time.perf_counter()`` value not to pass by more than one growth step.
+        max_iterations : int, optional
+            Passed only when the caller caps the iterations (planners with
+            ``counts_iterations``): stop with ``PlanStatus.TIMEOUT`` before iteration
+            ``max_iterations + 1``.
 
         Returns
         -------

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from ._base import Outcome, Planner
+from ._base import Outcome, Planner, stop_message
 from ._problem import PlanStatus, Problem
 from ._protocols import CountingChecker
 from ._space import JointSpace
@@ -305,8 +305,10 @@ class ERTC(Planner):
     def __repr__(self) -> str:
         return f"ERTC(radius={self.radius}, min_frac={self.min_frac}, max_frac={self.max_frac})"
 
+    counts_iterations = True
+
     def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
-               deadline: float) -> Outcome:
+               deadline: float, max_iterations: float = math.inf) -> Outcome:
         db = _database_arrays(self.database, problem.space.dim)
         if isinstance(db, str):
             return Outcome(PlanStatus.INVALID_INPUT, message=db)
@@ -322,7 +324,7 @@ class ERTC(Planner):
             return Outcome(PlanStatus.EXACT, path=exp.copy(), tree_sizes=(1, 1),
                            message="mapped experience is valid", info=info)
         # --- 3.-5. two experience trees
-        return self._grow_trees(problem, exp, info, checker, rng, deadline)
+        return self._grow_trees(problem, exp, info, checker, rng, deadline, max_iterations)
 
     def _mapped_experience(self, problem: Problem, paths: NDArray[np.float64],
                            starts: NDArray[np.float64], goals: NDArray[np.float64]
@@ -366,9 +368,9 @@ class ERTC(Planner):
 
     def _grow_trees(self, problem: Problem, exp: NDArray[np.float64], info: dict[str, Any],
                     checker: CountingChecker, rng: np.random.Generator,
-                    deadline: float) -> Outcome:
+                    deadline: float, max_iterations: float) -> Outcome:
         """Steps 3-6: grow the start and goal trees in turn until they connect (or a tree
-        reaches the other root) or the time runs out."""
+        reaches the other root) or the time (or the iteration cap) runs out."""
         n, last = problem.space.dim, exp.shape[0] - 1
         t_start = _ExperienceTree(n)
         t_start.add_node(problem.start, -1, 0, None)
@@ -379,7 +381,7 @@ class ERTC(Planner):
         start_turn = False
         iterations = 0
         s_node = g_node = -1
-        while time.perf_counter() < deadline:
+        while time.perf_counter() < deadline and iterations < max_iterations:
             iterations += 1
             start_turn = not start_turn
             tree, other = (t_start, t_goal) if start_turn else (t_goal, t_start)
@@ -400,8 +402,9 @@ class ERTC(Planner):
         sizes = (t_start.size, t_goal.size)
         info["trees"] = [t_start.snapshot(), t_goal.snapshot()]  # (nodes (k, n), parents (k,))
         if info["solved_by"] is None:
-            return Outcome(PlanStatus.TIMEOUT, tree_sizes=sizes, iterations=iterations,
-                           message="time limit reached without connecting the trees", info=info)
+            return Outcome(PlanStatus.TIMEOUT, tree_sizes=sizes, iterations=iterations, info=info,
+                           message=stop_message(iterations, max_iterations,
+                                                "without connecting the trees"))
         return Outcome(PlanStatus.EXACT, path=_assemble(t_start, s_node, t_goal, g_node),
                        tree_sizes=sizes, iterations=iterations,
                        message=f"solution found ({info['solved_by']})", info=info)

@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ._base import Outcome, Planner
+from ._base import Outcome, Planner, stop_message
 from ._gmr import GaussianMixtureRegression, _psd_factor
 from ._problem import PlanStatus, Problem
 from ._protocols import CountingChecker
@@ -283,8 +283,10 @@ class GMRRRT(Planner):
             return -1, False, False
         return tree.add(new, i), reached, True
 
+    counts_iterations = True
+
     def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
-               deadline: float) -> Outcome:
+               deadline: float, max_iterations: float = math.inf) -> Outcome:
         space = problem.space
         n = space.dim
         if not self.gmr.fitted:
@@ -310,7 +312,7 @@ class GMRRRT(Planner):
         used = 0
         iterations = 0
         solved_at = -1
-        while clock() < deadline:
+        while clock() < deadline and iterations < max_iterations:
             iterations += 1
             if rng.random() < goal_bias:
                 source, target = _GOAL, goal
@@ -359,6 +361,6 @@ class GMRRRT(Planner):
             PlanStatus.TIMEOUT,
             tree_sizes=(tree.size, 0),
             iterations=iterations,
-            message="time limit reached without reaching the goal",
+            message=stop_message(iterations, max_iterations, "without reaching the goal"),
             info=info,
         )

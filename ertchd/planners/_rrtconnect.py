@@ -36,7 +36,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from ._base import Outcome, Planner
+from ._base import Outcome, Planner, stop_message
 from ._problem import PlanStatus, Problem
 from ._protocols import CountingChecker
 from ._tree import NodeBuffer
@@ -109,8 +109,10 @@ class RRTConnect(Planner):
             return _TRAPPED, -1
         return (_REACHED if reached else _ADVANCED), tree.add(new, i)
 
+    counts_iterations = True
+
     def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
-               deadline: float) -> Outcome:
+               deadline: float, max_iterations: float = math.inf) -> Outcome:
         space = problem.space
         n = space.dim
         step = self.range_ if self.range_ is not None else default_range(space.extent)
@@ -130,7 +132,7 @@ class RRTConnect(Planner):
         timeout = "time limit reached without connecting the trees"
         start_turn = True
         iterations = 0
-        while clock() < deadline:
+        while clock() < deadline and iterations < max_iterations:
             iterations += 1
             from_start = start_turn
             start_turn = not start_turn
@@ -153,4 +155,5 @@ class RRTConnect(Planner):
                 g_branch = t_goal.branch(gi)[::-1][1:]
                 path = np.vstack([t_start.states[s_branch], t_goal.states[g_branch]])
                 return outcome(PlanStatus.EXACT, path, "solution found")
-        return outcome(PlanStatus.TIMEOUT, None, timeout)
+        return outcome(PlanStatus.TIMEOUT, None,
+                       stop_message(iterations, max_iterations, "without connecting the trees"))
