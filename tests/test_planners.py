@@ -584,6 +584,34 @@ def test_node_buffer_nearest_is_the_exact_nearest_first_on_ties():
     assert tree.nearest(np.asfortranarray(pts)[42]) == 42  # a strided row is fine
 
 
+def test_node_buffer_index_gives_the_scans_answer_ties_and_duplicates_included():
+    """Past ``KD_MIN_TAIL`` nodes the k-d tree (plus the scan of the newest nodes) answers
+    every query exactly as the brute-force scan over all nodes: same distances, first index
+    on ties, through several rebuilds."""
+    from ertchd.planners._tree import NodeBuffer, _nearest
+
+    rng = np.random.default_rng(11)
+    for dim, n in ((6, 6000), (2, 3000)):
+        pts = rng.uniform(-3.0, 3.0, (n, dim))
+        pts[100:200] = pts[:100]  # exact duplicates
+        pts[300:500] = np.round(pts[300:500])  # grid points: equal distances to grid queries
+        pts[600:900] = pts[599]  # one point many times
+        tree = NodeBuffer(dim, capacity=4)
+        builds, mismatches = set(), 0
+        for i, p in enumerate(pts):
+            tree.add(p, -1)
+            if i % 53 == 0 and i > 0:
+                qs = np.vstack([rng.uniform(-3.0, 3.0, (3, dim)), pts[rng.integers(i + 1, size=2)],
+                                np.round(rng.uniform(-3.0, 3.0, (2, dim))), pts[599][None]])
+                for q in qs:
+                    want = _nearest(tree._cols, 0, tree.size, q, np.empty(tree.capacity))
+                    mismatches += tree.nearest(q) != want
+                builds.add(tree._indexed)
+        assert mismatches == 0
+        assert len(builds - {0}) >= 3  # the index was built and rebuilt
+        assert tree.nearest(pts[599]) == 599 and tree.nearest(pts[150]) == 50
+
+
 class SlowWall2D(Wall2D):
     """The same answers as `Wall2D`, each state check ~20 µs slower."""
 

@@ -1,4 +1,4 @@
-"""Growable node buffer with brute-force nearest-neighbour search (internal)."""
+"""Growable node buffer with exact nearest-neighbour search (internal)."""
 
 from __future__ import annotations
 
@@ -6,30 +6,33 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ._kdtree import kd_build, kd_nearest, node_rows
+
 
 # Signature-typed, so numba compiles (or loads from its cache) at import, never inside a
 # timed solve.
-@njit("int64(float64[:, ::1], int64, float64[:], float64[::1])", cache=True, nogil=True)
-def _nearest(cols: NDArray[np.float64], n: int, q: NDArray[np.float64],
+@njit("int64(float64[:, ::1], int64, int64, float64[:], float64[::1])", cache=True, nogil=True)
+def _nearest(cols: NDArray[np.float64], start: int, n: int, q: NDArray[np.float64],
              dist: NDArray[np.float64]) -> int:
-    """Index of the column of ``cols[:, :n]`` (dim, capacity) nearest to ``q`` (dim,).
+    """Index of the column of ``cols[:, start:n]`` (dim, capacity) nearest to ``q`` (dim,);
+    its squared distance is left in ``dist[index]``.
 
-    Squared Euclidean distances accumulated joint by joint over all nodes (a loop LLVM
+    Squared Euclidean distances accumulated joint by joint over the nodes (a loop LLVM
     vectorizes across nodes) into ``dist`` (capacity,), then the first minimum.
     """
     dim = cols.shape[0]
     q0 = q[0]
-    for i in range(n):
+    for i in range(start, n):
         t = cols[0, i] - q0
         dist[i] = t * t
     for j in range(1, dim):
         qj = q[j]
-        for i in range(n):
+        for i in range(start, n):
             t = cols[j, i] - qj
             dist[i] += t * t
-    best = 0
-    low = dist[0]
-    for i in range(1, n):
+    best = start
+    low = dist[start]
+    for i in range(start + 1, n):
         if dist[i] < low:
             low = dist[i]
             best = i
@@ -39,11 +42,13 @@ def _nearest(cols: NDArray[np.float64], n: int, q: NDArray[np.float64],
 class NodeBuffer:
     """Tree nodes in preallocated numpy buffers that double when full.
 
-    Nearest neighbour is a brute-force argmin of the squared Euclidean distance, compiled
-    (numba) over a column-major mirror of the nodes so the loop runs across nodes: ~2 µs per
-    1k nodes in 6-D (the former ``|x|^2 - 2 x.q`` BLAS mat-vec took ~5 µs per 1k). Exact
-    distances, first index on ties; the former formula's rounding (~1e-15) could only order
-    two nodes differently when their distances to the query agree to about that.
+    Nearest neighbour is exact (the first index on ties): a brute-force argmin of the
+    squared Euclidean distance, compiled (numba) over a column-major mirror of the nodes so
+    the loop runs across nodes (~1 µs per 1k nodes in 6-D), for trees of up to
+    ``KD_MIN_TAIL`` nodes; above, a static k-d tree (`._kdtree`) over the first nodes plus
+    the brute-force scan of the newer ones, the tree rebuilt once those exceed
+    ``max(KD_MIN_TAIL, indexed / 16)``.  Both give the scan's answer on the same
+    floating-point distances, so the index changes the speed, never a search.
 
     Parameters
     ----------
@@ -61,6 +66,8 @@ class NodeBuffer:
     size : int
     """
 
+    KD_MIN_TAIL = 512
+
     def __init__(self, dim: int, capacity: int = 1024) -> None:
         cap = max(int(capacity), 4)
         self.dim = int(dim)
@@ -69,6 +76,10 @@ class NodeBuffer:
         self._dist: NDArray[np.float64] = np.empty(cap)  # nearest()'s scratch
         self.parent: NDArray[np.int64] = np.empty(cap, dtype=np.int64)
         self.size = 0
+        self._indexed = 0  # nodes 0.._indexed-1 are in the k-d tree
+        self._kd: tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64],
+                        NDArray[np.float64]] | None = None
+        self._kd_best = np.empty(1)
 
     @property
     def capacity(self) -> int:
@@ -99,9 +110,28 @@ class NodeBuffer:
 
     def nearest(self, q: NDArray[np.float64]) -> int:
         """Index of the node nearest to ``q`` (Euclidean; first one on ties)."""
-        if self.size == 1:
+        n = self.size
+        if n == 1:
             return 0
-        return _nearest(self._cols, self.size, q, self._dist)
+        if n - self._indexed > max(self.KD_MIN_TAIL, self._indexed >> 4):
+            self._index(n)
+        if self._kd is None:
+            return _nearest(self._cols, 0, n, q, self._dist)
+        best = kd_nearest(*self._kd, q, self._kd_best)
+        if self._indexed == n:
+            return best
+        tail = _nearest(self._cols, self._indexed, n, q, self._dist)
+        # the tail's indices are larger: it wins only when strictly nearer
+        return tail if self._dist[tail] < self._kd_best[0] else best
+
+    def _index(self, n: int) -> None:
+        """(Re)build the k-d tree over nodes 0..n-1."""
+        rows = node_rows(n)
+        pts, perm = np.empty((n, self.dim)), np.empty(n, dtype=np.int64)
+        node_i, node_f = np.empty((rows, 4), dtype=np.int64), np.empty(rows)
+        used = kd_build(self._cols, n, perm, pts, node_i, node_f)
+        self._kd = (pts, perm, node_i[:used].copy(), node_f[:used].copy())
+        self._indexed = n
 
     def snapshot(self) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """Copies of the used nodes (size, n) and their parent indices (size,), for inspection."""

@@ -318,9 +318,9 @@ def _core_lo(f1, k1, f2, k2, tmp, enough, low):
     """:func:`_pair_lo` of the cores (roundings left out).
 
     Capsule–capsule: segment–segment minus the radii; capsule–box: exact segment–box;
-    box–box: :func:`_box_box` (GJK); capsule–cylinder: :func:`_seg_cyl`; box–cylinder and
-    cylinder–cylinder: the cylinder's capsule (axis segment, radius r) first, a superset and
-    so a cheap lower bound, then :func:`_gjk` when that is below ``enough``.
+    box–box: :func:`_box_box` (GJK); capsule–cylinder, box–cylinder and cylinder–cylinder:
+    the cylinder's capsule (axis segment, radius r) first, a superset and so a cheap lower
+    bound, then :func:`_seg_cyl` resp. :func:`_gjk` when that is below ``enough``.
     """
     if k1 == BOX and k2 == BOX:
         return _box_box(f1, f2, tmp, enough, low)
@@ -335,7 +335,14 @@ def _core_lo(f1, k1, f2, k2, tmp, enough, low):
             v = _seg_box_s(fc, _A, _B, fo, _C, _ROT, _H, tmp) - fc[_RAD]
             tmp[_T_HI] = v
             return v
-        v = _seg_cyl(fc, fo, enough + fc[_RAD], tmp) - fc[_RAD]
+        # the cylinder's capsule (axis segment, radius r) contains it: a cheap lower bound
+        # that often spares the search
+        v = _seg_seg(fc[_A], fc[_A + 1], fc[_A + 2], fc[_B], fc[_B + 1], fc[_B + 2], fo[_A],
+                     fo[_A + 1], fo[_A + 2], fo[_B], fo[_B + 1], fo[_B + 2]) - fc[_RAD] - fo[_RAD]
+        if v >= enough:
+            tmp[_T_HI] = 1e300
+            return v
+        v = max(_seg_cyl(fc, fo, enough + fc[_RAD], tmp) - fc[_RAD], v)
         tmp[_T_HI] -= fc[_RAD]
         return v
     # box–cylinder or cylinder–cylinder: capsule cover of the (first) cylinder
