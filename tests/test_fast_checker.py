@@ -433,6 +433,29 @@ def test_ertc_same_plan_with_chain_checks():
     assert chained.checks == stepwise.checks
 
 
+@pytest.mark.parametrize("task", ["box_place", "hook_hang"])
+def test_planning_makes_the_same_search_with_either_checker(scenes, task):
+    """The fast path answers every planner query as the PyBullet-only check does, so with an
+    iteration cap RRT-Connect grows the same trees with either and asks the same motions,
+    while the fast path evaluates fewer states (the benchmark's "same search")."""
+    from ertchd.planners import RRTConnect
+    from ertchd.world import planner_problem
+
+    p, fast, slow, _, _ = scenes[task]
+    runs = []
+    for world in (slow, fast):
+        world.counters.reset()
+        res = RRTConnect().solve(planner_problem(p, world), 60.0, seed=3, max_iterations=100)
+        runs.append((res, world.counters.copy()))
+    (a, ca), (b, cb) = runs
+    assert a.iterations == b.iterations == 100 or (a.solved and b.solved)
+    assert a.status is b.status and a.checks == b.checks and ca.motions == cb.motions
+    for (na, pa), (nb, pb) in zip(a.info["trees"], b.info["trees"], strict=True):
+        np.testing.assert_array_equal(na, nb)
+        np.testing.assert_array_equal(pa, pb)
+    assert cb.states < ca.states
+
+
 def test_kernel_cache_is_keyed_by_every_source(tmp_path):
     """numba checks a cached kernel against its own file only: every kernel of the package
     is cached under a folder named after a digest of all its sources, which any edit (here

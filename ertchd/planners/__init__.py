@@ -5,7 +5,8 @@ Planners only see two checker protocols (`StateValidityChecker.is_valid`,
 (`ChainValidator.valid_prefix`: a chain of motions in one call, used by ERTC when the motion
 validator has it); they never touch the simulator or the robot. Every planner subclasses
 `Planner` (`._base`): one ``solve(problem, time_limit, seed) -> PlanResult`` with the time
-limit, input checks, timing and re-check, and a core ``_solve`` per planner.
+limit (and, for our own planners, an optional ``max_iterations`` cap: the same search on any
+machine), input checks, timing and re-check, and a core ``_solve`` per planner.
 
 Example
 -------

@@ -256,7 +256,8 @@ class ERTC(Planner):
     mapped experience in chains of ``max_inc`` motions; no approximate solutions are
     returned (OMPL returns the start-tree node nearest to the goal on timeout); one
     experience per query, chosen from a database (OMPL takes a single experience from the
-    caller).
+    caller); ``max_iterations`` counts tree growth steps (step 3's turns; the mapped
+    experience's check is not one).
 
     Parameters
     ----------

@@ -24,8 +24,11 @@ Deliberate differences from OMPL's ``RRTConnect``:
   check and no duplicate node (OMPL adds a zero-length motion);
 * the meeting configuration appears once in the path (OMPL's path lists it from both trees);
 * no approximate solution on timeout; one exact goal configuration (no goal sampler);
-* nearest neighbours by brute force (`NodeBuffer`); OMPL's default GNAT is exact too, but
-  may break exact distance ties differently.
+* exact nearest neighbours (`NodeBuffer`: a brute-force scan, a k-d tree past 512 nodes,
+  the first node on ties); OMPL's default GNAT is exact too, but may break exact distance
+  ties differently;
+* ``max_iterations`` counts iterations of the outer loop (one sample each); OMPL's
+  ``IterationTerminationCondition`` counts evaluations of the termination condition.
 """
 
 from __future__ import annotations
