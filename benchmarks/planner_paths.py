@@ -12,10 +12,13 @@ mapped experience fails and the trees grow), GMR-RRT a 4-component GMR of the sc
 
 A run that times out depends on the machine's speed, not only on the seed; it is recorded
 with its status but left out of the comparison (``--limit`` large enough avoids them), and
-with ``--compare`` the runs that timed out in the previous file are not repeated.
+with ``--compare`` the runs that timed out in the previous file are not repeated.  With
+``--max-iterations K`` our planners (not OMPL's) also stop after K iterations: a run stopped
+there is the same search on any machine, so it is compared too.
 
     python benchmarks/planner_paths.py --out before.json
     python benchmarks/planner_paths.py --out after.json --compare before.json
+    python benchmarks/planner_paths.py --out capped.json --max-iterations 3000
 """
 
 from __future__ import annotations
@@ -83,7 +86,7 @@ def _planner(name: str, dbs, gmr):
 
 
 def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...],
-        skip: frozenset[str] = frozenset()) -> dict[str, dict]:
+        skip: frozenset[str] = frozenset(), max_iterations: int | None = None) -> dict[str, dict]:
     from ertchd.world import planner_problem
 
     out: dict[str, dict] = {}
@@ -96,8 +99,10 @@ def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...],
                     if f"{task}/{p.id}/{name}/{seed}" in skip:
                         continue
                     planner = _planner(name, dbs[p.target], gmr)
+                    cap = max_iterations if planner.counts_iterations else None
                     with World(p.scene) as world, closing(PathAuditor(p.scene)) as auditor:
-                        res = planner.solve(planner_problem(p, world, auditor), limit, seed)
+                        res = planner.solve(planner_problem(p, world, auditor), limit, seed,
+                                            max_iterations=cap)
                         counters = world.counters.as_tuple()
                     key = f"{task}/{p.id}/{name}/{seed}"
                     out[key] = {
@@ -111,6 +116,8 @@ def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...],
                         "trees": list(res.tree_sizes),
                         "solved_by": res.info.get("solved_by"),
                         "time": round(res.planning_time, 3),
+                        # stopped by the iteration cap: the same search on any machine
+                        "capped": res.message.startswith("iteration limit"),
                     }
                     print(f"[{time.perf_counter() - t_start:6.0f} s] {key:<48} {res.status.name:<8} "
                           f"{out[key]['path']} valid={res.path_valid} t={res.planning_time:.2f}",
@@ -126,7 +133,7 @@ def compare(new: dict[str, dict], old: dict[str, dict]) -> int:
         n = new.get(key)
         if n is None:
             continue
-        if "TIMEOUT" in (o["status"], n["status"]):
+        if any(r["status"] == "TIMEOUT" and not r.get("capped") for r in (o, n)):
             skipped += 1
             continue
         diff = [f for f in fields if o[f] != n[f]]
@@ -134,7 +141,8 @@ def compare(new: dict[str, dict], old: dict[str, dict]) -> int:
             changed += 1
             print(f"CHANGED {key}: " + "; ".join(f"{f} {o[f]} -> {n[f]}" for f in diff))
     same = sum(1 for k in old if k in new) - changed - skipped
-    print(f"{same} identical, {changed} changed, {skipped} left out (timeout on either side)")
+    print(f"{same} identical, {changed} changed, {skipped} left out (time limit reached on either "
+          "side)")
     return changed
 
 
@@ -146,6 +154,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--limit", type=float, default=30.0, help="time limit per run (s)")
     ap.add_argument("--planners", default=",".join(PLANNERS))
+    ap.add_argument("--max-iterations", type=int, default=None,
+                    help="also stop our planners after this many iterations (compared even when hit)")
     ap.add_argument("--rerun-timeouts", action="store_true",
                     help="with --compare: also run what timed out in the previous run")
     args = ap.parse_args()
@@ -159,8 +169,8 @@ def main() -> None:
             previous = json.load(f)
     # runs that timed out before cannot be compared: skip them (unless asked not to)
     skip = frozenset(k for k, v in (previous or {}).items()
-                     if v["status"] == "TIMEOUT" and not args.rerun_timeouts)
-    result = run(args.problems, args.seeds, args.limit, planners, skip)
+                     if v["status"] == "TIMEOUT" and not v.get("capped") and not args.rerun_timeouts)
+    result = run(args.problems, args.seeds, args.limit, planners, skip, args.max_iterations)
     with open(args.out, "w") as f:
         json.dump(result, f, indent=1, sort_keys=True)
     if previous is not None:
