@@ -44,11 +44,13 @@ class NodeBuffer:
 
     Nearest neighbour is exact (the first index on ties): a brute-force argmin of the
     squared Euclidean distance, compiled (numba) over a column-major mirror of the nodes so
-    the loop runs across nodes (~1 µs per 1k nodes in 6-D), for trees of up to
+    the loop runs across nodes (~6 µs per 1k nodes in 6-D), for trees of up to
     ``KD_MIN_TAIL`` nodes; above, a static k-d tree (`._kdtree`) over the first nodes plus
     the brute-force scan of the newer ones, the tree rebuilt once those exceed
-    ``max(KD_MIN_TAIL, indexed / 16)``.  Both give the scan's answer on the same
-    floating-point distances, so the index changes the speed, never a search.
+    ``max(KD_MIN_TAIL, min(indexed / 16, KD_MAX_TAIL))``.  Both give the scan's answer on
+    the same floating-point distances, so the index changes the speed, never a search
+    (``benchmarks/nearest_neighbour.py``: ~10 µs per query at 40k–100k nodes, 25–50× the
+    scan).
 
     Parameters
     ----------
@@ -66,7 +68,11 @@ class NodeBuffer:
     size : int
     """
 
+    # the newest nodes are scanned until there are more than max(KD_MIN_TAIL, min(indexed /
+    # 16, KD_MAX_TAIL)); then the index is rebuilt (a scan of 2k nodes takes ~12 µs, a build
+    # over 100k ~40 ms, so the cap balances the two at 5 queries per node)
     KD_MIN_TAIL = 512
+    KD_MAX_TAIL = 2048
 
     def __init__(self, dim: int, capacity: int = 1024) -> None:
         cap = max(int(capacity), 4)
@@ -113,7 +119,7 @@ class NodeBuffer:
         n = self.size
         if n == 1:
             return 0
-        if n - self._indexed > max(self.KD_MIN_TAIL, self._indexed >> 4):
+        if n - self._indexed > max(self.KD_MIN_TAIL, min(self._indexed >> 4, self.KD_MAX_TAIL)):
             self._index(n)
         if self._kd is None:
             return _nearest(self._cols, 0, n, q, self._dist)
