@@ -130,6 +130,23 @@ def test_no_path_within_the_time_limit_exits_3(box, tmp_path):
     assert json.loads((tmp_path / "r" / "plan.json").read_text())["planner"] == "RRT-Connect"
 
 
+def test_an_iteration_cap_stops_the_same_search_on_any_machine(box, tmp_path):
+    """`--max-iterations`: the planner stops after that many iterations whatever the time
+    limit, so two runs with the same seed grow the same trees (exit 3 when unsolved)."""
+    runs = []
+    for name in ("a", "b"):
+        res = _plan(box, tmp_path / name, "--planner", "RRT-Connect", "--max-iterations", "3",
+                    "--time-limit", "60")
+        assert res.exit_code == 3, res.output
+        assert "no path within 60 s and 3 iterations" in res.output
+        runs.append(json.loads((tmp_path / name / "plan.json").read_text()))
+    a, b = runs
+    assert a["max_iterations"] == 3 and a["iterations"] == 3
+    assert a["message"].startswith("iteration limit (3) reached")
+    assert a["planning_time_s"] < 30
+    assert (a["tree_sizes"], a["checks"]) == (b["tree_sizes"], b["checks"])
+
+
 def test_a_path_that_fails_the_recheck_exits_4(box, tmp_path, monkeypatch):
     """A planner whose path goes straight through the box: the auditor must refuse it."""
     from ertchd.bench import _plan as plan_module
@@ -177,6 +194,8 @@ def test_bad_inputs_exit_2_with_one_line_and_write_nothing(box, tmp_path):
         (["--planner", "GMR-RRT"], "needs its mixture model"),
         (["--target", "8"], "targets 0..7"),
         (["--time-limit", "0"], "time_limit"),
+        (["--max-iterations", "0"], "max_iterations must be a positive integer, got 0"),
+        (["--planner", "OMPL-RRTConnect", "--max-iterations", "5"], "stops on its time limit only"),
     ]
     for extra, words in cases:
         out = tmp_path / "q"

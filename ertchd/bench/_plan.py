@@ -311,6 +311,20 @@ def _check_settings(tdef: Any, target: Any, time_limit: Any, seed: Any) -> tuple
     return int(target), limit
 
 
+def _check_cap(planner: Any, name: str, max_iterations: Any) -> int | None:
+    """The query's iteration cap: None, or a positive int for a planner that counts its
+    iterations (ours; OMPL's stop on time only)."""
+    if max_iterations is None:
+        return None
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer) \
+            or max_iterations < 1:
+        raise PlanQueryError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    if not planner.counts_iterations:
+        raise PlanQueryError(f"{name} stops on its time limit only; plan without max_iterations "
+                             "or choose ERTC-HD, ERTC-RRTC, GMR-RRT or RRT-Connect")
+    return int(max_iterations)
+
+
 def _parse_endpoints(start: Any, goal: Any, goal_pose: Any
                      ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """The start (6,), and the goal (6,) or the goal pose (5,) (exactly one given), parsed;
@@ -336,7 +350,8 @@ def _parse_endpoints(start: Any, goal: Any, goal_pose: Any
 
 def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
            q_goal: np.ndarray | None, pose5: np.ndarray | None, limit: float, seed: int,
-           fast_checker: bool, notes: list[str]) -> tuple[Any, np.ndarray, int | None, dict[str, int]]:
+           fast_checker: bool, notes: list[str], cap: int | None = None
+           ) -> tuple[Any, np.ndarray, int | None, dict[str, int]]:
     """Plan once in ``spec``: check start and goal (or solve the goal pose's IK) in the
     planning :class:`~ertchd.world.World`, then solve with the :class:`~ertchd.world.PathAuditor`
     re-checking the path.
@@ -373,7 +388,7 @@ def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
             problem = Problem(JointSpace(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]), q_start, q_goal,
                               world, world, name=f"{task}/query", recheck_validity=auditor,
                               recheck_motion=auditor)
-            res = planner.solve(problem, limit, seed)
+            res = planner.solve(problem, limit, seed, max_iterations=cap)
         counters = {"states": world.counters.states, "motions": world.counters.motions,
                     "fast": world.counters.fast, "fallback": world.counters.fallback}
     return res, q_goal, goal_branch, counters
@@ -428,7 +443,8 @@ def _write_outputs(out: Path, spec: SceneSpec, res: Any, record: dict[str, Any])
 def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLike[str],
                goal_pose: Any = None, target: int = 0, database: Any = None, gmr: Any = None,
                planner: str = "ERTC-HD", time_limit: float | None = None, seed: int = 0,
-               force: bool = False, fast_checker: bool = True) -> PlanQueryResult:
+               force: bool = False, fast_checker: bool = True,
+               max_iterations: int | None = None) -> PlanQueryResult:
     """Plan once from ``start`` to ``goal`` (or ``goal_pose``) in a scene; write the outputs.
 
     Steps: check every input (below), build the scene's :class:`~ertchd.world.World` (the
@@ -471,6 +487,9 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     fast_checker : bool
         Planning World with the fast path (default) or PyBullet-only; the auditor is
         PyBullet-only either way.
+    max_iterations : int, optional
+        Also stop after this many iterations (ERTC-HD, ERTC-RRTC, GMR-RRT, RRT-Connect): with
+        it the same seed makes the same search on any machine.
 
     Returns
     -------
@@ -482,20 +501,21 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         Bad input, nothing written: unknown planner, a missing/unreadable database or one of
         another task or source, a missing GMR model, malformed start/goal (count, NaN,
         outside the joint limits), start/goal in collision, an unreachable goal pose, a bad
-        scene (see :func:`~ertchd.tasks.load_scene_file`), target or time limit, an unusable
-        output folder.
+        scene (see :func:`~ertchd.tasks.load_scene_file`), target, time limit or iteration
+        cap, an unusable output folder.
     """
     notes: list[str] = []
     out = Path(out)
     tdef = resolve_scene(scene)
     planner_obj, source = _make_planner(str(planner), database, gmr, tdef.name, notes)
     target, limit = _check_settings(tdef, target, time_limit, seed)
+    cap = _check_cap(planner_obj, str(planner), max_iterations)
     _prepare_out(out, force)
     q_start, q_goal, pose5 = _parse_endpoints(start, goal, goal_pose)
 
     spec = tdef.build(target)
     res, q_goal, goal_branch, counters = _solve(spec, tdef.name, planner_obj, q_start, q_goal,
-                                                pose5, limit, int(seed), fast_checker, notes)
+                                                pose5, limit, int(seed), fast_checker, notes, cap)
     if res.status is PlanStatus.INVALID_INPUT:  # the checks above should have caught it
         raise PlanQueryError(f"{planner}: {res.message}")
     if res.solved and res.path is not None:
@@ -513,7 +533,8 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         "goal_pose": None if pose5 is None else {"x": pose5[0], "y": pose5[1], "z": pose5[2],
                                                  "pitch": pose5[3], "yaw": pose5[4],
                                                  "branch": goal_branch},
-        "time_limit_s": limit, "seed": int(seed), "planning_time_s": res.planning_time,
+        "time_limit_s": limit, "max_iterations": cap, "seed": int(seed),
+        "planning_time_s": res.planning_time,
         "checks": {"planner_states": res.checks.states, "planner_motions": res.checks.motions,
                    "total": res.checks.total, "world": counters},
         "tree_sizes": list(res.tree_sizes), "iterations": res.iterations,

@@ -63,6 +63,9 @@ def plan(
     time_limit: Annotated[float | None, typer.Option(help="Seconds (default: the task's, 60 / 20 / 60).")]
     = None,
     seed: Annotated[int, typer.Option(help="The planner's seed.")] = 0,
+    max_iterations: Annotated[int | None, typer.Option(
+        help="Also stop after this many iterations (not the OMPL planners): the same search on "
+             "any machine.")] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace a non-empty --out.")] = False,
 ) -> None:
     """Plan one query in your own cell; the path is re-checked independently.
@@ -75,7 +78,7 @@ def plan(
     try:
         res = plan_query(scene, start, goal, out=out, goal_pose=goal_pose, target=target,
                          database=database, gmr=gmr, planner=planner, time_limit=time_limit,
-                         seed=seed, force=force)
+                         seed=seed, force=force, max_iterations=max_iterations)
     except PlanQueryError as exc:
         raise CliError(str(exc)) from None
     except OSError as exc:
@@ -91,7 +94,10 @@ def plan(
         typer.echo(f"written to {out}: {written}")
         return
     if res.status == "no_path":
-        typer.echo(f"ertchd plan: no path within {rec['time_limit_s']:g} s ({rec['planner']}: "
+        within = f"{rec['time_limit_s']:g} s"
+        if rec["max_iterations"] is not None:
+            within += f" and {rec['max_iterations']} iteration{'s' if rec['max_iterations'] != 1 else ''}"
+        typer.echo(f"ertchd plan: no path within {within} ({rec['planner']}: "
                    f"{rec['message']}); status in {out / 'plan.json'}", err=True)
     else:
         bad = rec["auditor"]
