@@ -195,7 +195,8 @@ def test_bad_inputs_exit_2_with_one_line_and_write_nothing(box, tmp_path):
         (["--target", "8"], "targets 0..7"),
         (["--time-limit", "0"], "time_limit"),
         (["--max-iterations", "0"], "max_iterations must be a positive integer, got 0"),
-        (["--planner", "OMPL-RRTConnect", "--max-iterations", "5"], "stops on its time limit only"),
+        (["--planner", "OMPL-RRTConnect", "--max-iterations", "5"],
+         "OMPL-RRTConnect does not count iterations"),
     ]
     for extra, words in cases:
         out = tmp_path / "q"

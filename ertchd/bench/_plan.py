@@ -311,18 +311,12 @@ def _check_settings(tdef: Any, target: Any, time_limit: Any, seed: Any) -> tuple
     return int(target), limit
 
 
-def _check_cap(planner: Any, name: str, max_iterations: Any) -> int | None:
-    """The query's iteration cap: None, or a positive int for a planner that counts its
-    iterations (ours; OMPL's stop on time only)."""
-    if max_iterations is None:
-        return None
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer) \
-            or max_iterations < 1:
-        raise PlanQueryError(f"max_iterations must be a positive integer, got {max_iterations!r}")
-    if not planner.counts_iterations:
-        raise PlanQueryError(f"{name} stops on its time limit only; plan without max_iterations "
-                             "or choose ERTC-HD, ERTC-RRTC, GMR-RRT or RRT-Connect")
-    return int(max_iterations)
+def _check_cap(planner: Any, max_iterations: Any) -> int | None:
+    """The query's iteration cap (None: none), checked by the planner."""
+    try:
+        return planner.check_iteration_cap(max_iterations)
+    except ValueError as exc:
+        raise PlanQueryError(str(exc)) from None
 
 
 def _parse_endpoints(start: Any, goal: Any, goal_pose: Any
@@ -509,7 +503,7 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     tdef = resolve_scene(scene)
     planner_obj, source = _make_planner(str(planner), database, gmr, tdef.name, notes)
     target, limit = _check_settings(tdef, target, time_limit, seed)
-    cap = _check_cap(planner_obj, str(planner), max_iterations)
+    cap = _check_cap(planner_obj, max_iterations)
     _prepare_out(out, force)
     q_start, q_goal, pose5 = _parse_endpoints(start, goal, goal_pose)
 

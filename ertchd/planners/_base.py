@@ -149,7 +149,7 @@ class Planner(abc.ABC):
             not a positive integer, or given to a planner without ``counts_iterations``.
         """
         limit = check_time_limit(time_limit)
-        cap = self._iteration_cap(max_iterations)
+        cap = self.check_iteration_cap(max_iterations)
         t0 = time.perf_counter()
         deadline = t0 + limit
         checker = CountingChecker(problem.validity, problem.motion)
@@ -195,15 +195,17 @@ class Planner(abc.ABC):
             info=info,
         )
 
-    def _iteration_cap(self, max_iterations: int | None) -> int | None:
+    def check_iteration_cap(self, max_iterations: int | None) -> int | None:
+        """``max_iterations`` as an int (None: no cap), or `ValueError` naming the problem:
+        not a positive integer, or this planner does not count iterations."""
         if max_iterations is None:
             return None
         if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) \
                 or max_iterations < 1:
             raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
         if not self.counts_iterations:
-            raise ValueError(f"{type(self).__name__} does not count iterations; plan without "
-                             "max_iterations (time limit only)")
+            raise ValueError(f"{self.name} does not count iterations (it stops on its time limit "
+                             "only); plan without max_iterations")
         return int(max_iterations)
 
     @abc.abstractmethod
