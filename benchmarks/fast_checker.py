@@ -214,7 +214,10 @@ def _same_search(old: dict, new: dict) -> bool:
     if old["path"] is not None and (new["path"] is None
                                     or not np.array_equal(old["path"], new["path"])):
         return False
-    for (n_old, p_old), (n_new, p_new) in zip(old["trees"] or (), new["trees"] or (), strict=True):
+    old_trees, new_trees = old["trees"] or (), new["trees"] or ()
+    if len(old_trees) != len(new_trees):  # e.g. ERTC: one stopped at its mapped experience
+        return False
+    for (n_old, p_old), (n_new, p_new) in zip(old_trees, new_trees, strict=True):
         k = len(n_old)
         if len(n_new) < k or not (np.array_equal(n_new[:k], n_old) and np.array_equal(p_new[:k], p_old)):
             return False
@@ -261,15 +264,20 @@ def section_planning(n_problems: int, n_seeds: int, limits: dict[str, float],
                       f"{t / len(rows):9.2f} {tot['states'] / t:9.0f} {tot['states'] / cpu:12.0f} "
                       f"{tot['covered'] / t:10.0f} {tot['motions'] / t:9.0f} {tot['states']:8d} "
                       f"{tot['fallback']:8d} {tot['iterations'] / cpu:10.0f}")
-            o, n, sm = stats["old"], stats["new"], stats["same"]
-            same = sum(_same_search(a, b) for a, b in zip(runs["old"], runs["same"], strict=True))
+            o, n = stats["old"], stats["new"]
+            pairs = [(a, b) for a, b in zip(runs["old"], runs["same"], strict=True) if _same_search(a, b)]
+            same = len(pairs)
+            # the speed-up counts only the runs that did repeat the old search
+            o_cpu, sm_cpu = sum(a["cpu"] for a, _ in pairs), sum(b["cpu"] for _, b in pairs)
+            o_states, sm_states = sum(a["states"] for a, _ in pairs), sum(b["states"] for _, b in pairs)
             print(f"{'':<11} {'':<12} ratio new/old: time {n['time'] / o['time']:.3f}, states per CPU "
                   f"second {(n['states'] / n['cpu']) / (o['states'] / o['cpu']):.1f}, covered states/s "
                   f"{(n['covered'] / n['time']) / (o['covered'] / o['time']):.1f}, solved {n['solved']} vs "
                   f"{o['solved']}")
+            ratio = f"{o_cpu / sm_cpu:.1f}×" if sm_cpu > 0 else "-"
             print(f"{'':<11} {'':<12} same search: {same}/{len(runs['old'])} runs repeat the old "
-                  f"search; CPU {o['cpu']:.2f} s old vs {sm['cpu']:.3f} s fast = {o['cpu'] / sm['cpu']:.1f}× "
-                  f"faster planning; states evaluated old {o['states']} vs fast {sm['states']}")
+                  f"search; on those CPU {o_cpu:.2f} s old vs {sm_cpu:.3f} s fast = {ratio} "
+                  f"faster planning; states evaluated old {o_states} vs fast {sm_states}")
 
 
 def _scripted_databases(folder) -> tuple[dict[str, str], dict[str, str]]:

@@ -118,6 +118,7 @@ def run(n_problems: int, n_seeds: int, limit: float, planners: tuple[str, ...],
                         "time": round(res.planning_time, 3),
                         # stopped by the iteration cap: the same search on any machine
                         "capped": res.message.startswith("iteration limit"),
+                        "max_iterations": cap,
                     }
                     print(f"[{time.perf_counter() - t_start:6.0f} s] {key:<48} {res.status.name:<8} "
                           f"{out[key]['path']} valid={res.path_valid} t={res.planning_time:.2f}",
@@ -137,9 +138,11 @@ def compare(new: dict[str, dict], old: dict[str, dict]) -> int:
             skipped += 1
             continue
         diff = [f for f in fields if o[f] != n[f]]
+        if o.get("max_iterations") != n.get("max_iterations"):
+            diff.append("max_iterations")
         if diff:
             changed += 1
-            print(f"CHANGED {key}: " + "; ".join(f"{f} {o[f]} -> {n[f]}" for f in diff))
+            print(f"CHANGED {key}: " + "; ".join(f"{f} {o.get(f)} -> {n.get(f)}" for f in diff))
     same = sum(1 for k in old if k in new) - changed - skipped
     print(f"{same} identical, {changed} changed, {skipped} left out (time limit reached on either "
           "side)")

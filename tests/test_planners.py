@@ -610,6 +610,13 @@ def test_node_buffer_index_gives_the_scans_answer_ties_and_duplicates_included()
         assert mismatches == 0
         assert len(builds - {0}) >= 3  # the index was built and rebuilt
         assert tree.nearest(pts[599]) == 599 and tree.nearest(pts[150]) == 50
+    # degenerate queries answer as the scan does: every distance overflowing to inf (the
+    # first node), a NaN in the query (the scan's first node)
+    far = NodeBuffer(2)
+    for p in rng.normal(size=(600, 2)) * 1e200:
+        far.add(p, -1)
+    for q in (np.zeros(2), np.array([np.nan, 0.0])):
+        assert far.nearest(q) == _nearest(far._cols, 0, far.size, q, np.empty(far.capacity)) == 0
 
 
 class SlowWall2D(Wall2D):

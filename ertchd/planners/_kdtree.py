@@ -16,6 +16,8 @@ smaller node index.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -121,8 +123,12 @@ def kd_nearest(pts: NDArray[np.float64], perm: NDArray[np.int64], node_i: NDArra
                node_f: NDArray[np.float64], q: NDArray[np.float64],
                best_out: NDArray[np.float64]) -> int:
     """Index of the tree's node nearest to ``q`` (first on ties); its squared distance goes
-    to ``best_out[0]``."""
+    to ``best_out[0]``.  -2 when ``q`` holds a NaN (the caller scans instead: the scan's
+    answer then is its first node)."""
     dim = pts.shape[1]
+    for j in range(dim):
+        if math.isnan(q[j]):
+            return -2
     stack_node = np.empty(_STACK, dtype=np.int64)
     stack_lb = np.empty(_STACK)
     stack_node[0] = 0
@@ -144,7 +150,8 @@ def kd_nearest(pts: NDArray[np.float64], perm: NDArray[np.int64], node_i: NDArra
                 for j in range(1, dim):
                     t = pts[k, j] - q[j]
                     d += t * t
-                if d < best_d or (d == best_d and perm[k] < best_i):
+                # the first point is taken whatever its distance (all may overflow to inf)
+                if best_i < 0 or d < best_d or (d == best_d and perm[k] < best_i):
                     best_d = d
                     best_i = perm[k]
             continue

@@ -49,8 +49,8 @@ class NodeBuffer:
     the brute-force scan of the newer ones, the tree rebuilt once those exceed
     ``max(KD_MIN_TAIL, min(indexed / 16, KD_MAX_TAIL))``.  Both give the scan's answer on
     the same floating-point distances, so the index changes the speed, never a search
-    (``benchmarks/nearest_neighbour.py``: ~10 µs per query at 40k–100k nodes, 25–50× the
-    scan).
+    (``benchmarks/nearest_neighbour.py``: 9–12 µs per query at 40k–100k nodes, 25–50× the
+    scan).  Nodes are finite (planners add checked configurations only).
 
     Parameters
     ----------
@@ -124,6 +124,8 @@ class NodeBuffer:
         if self._kd is None:
             return _nearest(self._cols, 0, n, q, self._dist)
         best = kd_nearest(*self._kd, q, self._kd_best)
+        if best < 0:  # q holds a NaN
+            return _nearest(self._cols, 0, n, q, self._dist)
         if self._indexed == n:
             return best
         tail = _nearest(self._cols, self._indexed, n, q, self._dist)
