@@ -119,3 +119,26 @@ def test_rrtc_budget_spent_in_the_scene_set_up(monkeypatch):
     db, report = build_rrtc_database("box_place", n=1, seed=0, time_limit=5.0, budget=2.5)
     assert db is None and report.out_of_budget
     assert report.attempts == 0 and report.times == []
+
+
+def test_rrtc_budget_starts_after_the_kernel_compile(monkeypatch):
+    """After a fresh install the first World compiles the fast path (~30 s): the quick
+    profile's 5 s budget used to go to it, leaving shelf and box without a single attempt.
+    The budget now starts after `World.prepare` (a slow compile is simulated)."""
+    import time
+
+    from ertchd.world import _fast
+
+    compiled = []
+
+    def slow_first_compile() -> float:
+        if not compiled:
+            time.sleep(3.0)  # longer than the whole budget
+            compiled.append(True)
+            return 3.0
+        return 0.0
+
+    monkeypatch.setattr(_fast, "warm_up", slow_first_compile)
+    db, report = build_rrtc_database("box_place", n=1, seed=0, time_limit=5.0, budget=2.5)
+    assert compiled and report.attempts >= 1
+    assert report.seconds < 2.5 + 15.0

@@ -160,7 +160,8 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
     rods through the ring), so RRT-Connect often fails: measured at 10 s per draw, 3 of 23
     shelf and 2 of 61 hook draws succeeded.
 
-    ``budget`` (s, optional) bounds the build's wall time: no attempt starts once it is spent,
+    ``budget`` (s, optional) bounds the build's wall time, counted after the collision
+    checker's one-time kernel compile (`World.prepare`): no attempt starts once it is spent,
     and an attempt's planner gets at most the time left (``min(time_limit, left)``), so the
     build ends within the budget plus one attempt's scene set-up and path re-check.  The
     database then holds fewer than ``n`` experiences and its metadata says so; if the budget
@@ -190,6 +191,9 @@ def build_rrtc_database(task: str | TaskDef, n: int = 100, seed: int = 0, time_l
         raise ValueError(f"budget must be a positive number of seconds or None, got {budget!r}")
     tdef = get_task(task)
     task = tdef.name
+    # a fresh install compiles the fast path in the first World (~30 s): not the build's work,
+    # and on a budget it left no attempt at all
+    World.prepare()
     t0 = time.perf_counter()
 
     def left() -> float:

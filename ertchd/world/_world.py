@@ -133,6 +133,19 @@ class World:
         if fast:
             self._compile_fast()
 
+    @staticmethod
+    def prepare() -> float:
+        """Compile (or load from numba's cache) the fast path's kernels now, once per process.
+
+        The first World of a process otherwise does it in its constructor: after a fresh
+        install that is about half a minute, which a caller timing its own work (a build
+        budget, a time limit) should not be charged.  Returns the seconds it took (0 when
+        already done in this process).
+        """
+        from ertchd.world import _fast  # not at the top: see _LAZY_FAST
+
+        return _fast.warm_up()
+
     @property
     def fast(self) -> bool:
         """True when the fast path decides states before PyBullet (see :mod:`._fast`)."""
