@@ -154,7 +154,7 @@ class World:
     def _compile_fast(self) -> None:
         from ertchd.world import _fast  # not at the top: see _LAZY_FAST
 
-        _fast.warm_up()
+        self.prepare()
         try:
             geom = _fast.compile_geometry(robot_urdf_with_held_object(self.scene), self.scene,
                                           checked_self_pairs(self.scene.held_object is not None))

@@ -314,6 +314,14 @@ def _pair_lo(f1, k1, f2, k2, tmp, enough, low):
 
 
 @njit(cache=True)
+def _axis_gap(f1, f2):
+    """Distance between the axis segments ``_A``–``_B`` of f1 and f2 minus both radii: the
+    distance of two capsules, and a lower bound for a cylinder (its capsule contains it)."""
+    return _seg_seg(f1[_A], f1[_A + 1], f1[_A + 2], f1[_B], f1[_B + 1], f1[_B + 2], f2[_A],
+                    f2[_A + 1], f2[_A + 2], f2[_B], f2[_B + 1], f2[_B + 2]) - f1[_RAD] - f2[_RAD]
+
+
+@njit(cache=True)
 def _core_lo(f1, k1, f2, k2, tmp, enough, low):
     """:func:`_pair_lo` of the cores (roundings left out).
 
@@ -325,8 +333,7 @@ def _core_lo(f1, k1, f2, k2, tmp, enough, low):
     if k1 == BOX and k2 == BOX:
         return _box_box(f1, f2, tmp, enough, low)
     if k1 == CAP and k2 == CAP:
-        v = _seg_seg(f1[_A], f1[_A + 1], f1[_A + 2], f1[_B], f1[_B + 1], f1[_B + 2], f2[_A],
-                     f2[_A + 1], f2[_A + 2], f2[_B], f2[_B + 1], f2[_B + 2]) - f1[_RAD] - f2[_RAD]
+        v = _axis_gap(f1, f2)
         tmp[_T_HI] = v
         return v
     if k1 == CAP or k2 == CAP:
@@ -337,8 +344,7 @@ def _core_lo(f1, k1, f2, k2, tmp, enough, low):
             return v
         # the cylinder's capsule (axis segment, radius r) contains it: a cheap lower bound
         # that often spares the search
-        v = _seg_seg(fc[_A], fc[_A + 1], fc[_A + 2], fc[_B], fc[_B + 1], fc[_B + 2], fo[_A],
-                     fo[_A + 1], fo[_A + 2], fo[_B], fo[_B + 1], fo[_B + 2]) - fc[_RAD] - fo[_RAD]
+        v = _axis_gap(fc, fo)
         if v >= enough:
             tmp[_T_HI] = 1e300
             return v
@@ -350,8 +356,7 @@ def _core_lo(f1, k1, f2, k2, tmp, enough, low):
     if ko == BOX:
         v = _seg_box_s(fc, _A, _B, fo, _C, _ROT, _H, tmp) - fc[_RAD]
     else:
-        v = _seg_seg(f1[_A], f1[_A + 1], f1[_A + 2], f1[_B], f1[_B + 1], f1[_B + 2], f2[_A],
-                     f2[_A + 1], f2[_A + 2], f2[_B], f2[_B + 1], f2[_B + 2]) - f1[_RAD] - f2[_RAD]
+        v = _axis_gap(f1, f2)
     tmp[_T_HI] = 1e300
     if v >= enough:
         return v
