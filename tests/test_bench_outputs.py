@@ -9,6 +9,7 @@ import polars as pl
 import pytest
 
 from ertchd.bench import (
+    BENCHMARK_PLANNERS,
     OMPL_STATUS_NAMES,
     PAPER_RESULTS,
     TrialSpec,
@@ -29,8 +30,10 @@ from ertchd.bench import (
 )
 from ertchd.bench._arena import STATUS_TO_OMPL
 
-PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect")
-RATE = {"ERTC-HD": 0.95, "ERTC-RRTC": 0.8, "GMR-RRT": 0.5, "RRT-Connect": 0.2, "OMPL-RRTConnect": 0.2}
+# ERTC-line last: each planner's index seeds its draws, so the others keep theirs
+PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect", "ERTC-line")
+RATE = {"ERTC-HD": 0.95, "ERTC-line": 0.6, "ERTC-RRTC": 0.8, "GMR-RRT": 0.5, "RRT-Connect": 0.2,
+        "OMPL-RRTConnect": 0.2}
 
 
 def _measure(spec: TrialSpec) -> dict:
@@ -209,7 +212,7 @@ def test_logs_parse_and_count_runs(table, tmp_path):
     assert len(paths) == 6
     for p in paths:
         runs = _parse_log(p.read_text())
-        assert list(runs) == list(PLANNERS)
+        assert list(runs) == list(BENCHMARK_PLANNERS)
         prof = get_profile("quick")  # problems x repeats per planner
         assert set(runs.values()) == {prof.n_problems("shelf_pick", "condition1") * prof.repeats}
     text = format_log(table, "box_place", "condition1", {"seed": 0})
@@ -233,7 +236,7 @@ def test_arena_db_schema_and_counts(table, tmp_path):
             "bestPlannerConfigsPerExperiment",
         } <= names
         assert conn.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 6
-        assert conn.execute("SELECT COUNT(*) FROM plannerConfigs").fetchone()[0] == 5
+        assert conn.execute("SELECT COUNT(*) FROM plannerConfigs").fetchone()[0] == 6
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == table.height
         assert conn.execute("SELECT COUNT(*) FROM progress").fetchone()[0] == 0
         assert conn.execute("SELECT COUNT(*) FROM enums WHERE name = 'status'").fetchone()[0] == len(
@@ -265,7 +268,7 @@ def test_arena_db_schema_and_counts(table, tmp_path):
         prof = get_profile("quick")
         runs = prof.n_problems("hook_hang", "condition1") * prof.repeats
         assert row == (prof.time_limit("hook_hang"), runs, "0", "hook_hang", "condition1")
-        assert conn.execute("SELECT COUNT(*) FROM bestPlannerConfigsPerExperiment").fetchone()[0] == 30
+        assert conn.execute("SELECT COUNT(*) FROM bestPlannerConfigsPerExperiment").fetchone()[0] == 36
     write_arena_db(tmp_path / "arena.db", table.head(5))  # replaced, not appended
     with sqlite3.connect(tmp_path / "arena.db") as conn:
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 5
@@ -375,7 +378,52 @@ def test_write_report_writes_everything(table, tmp_path):
     ):
         assert (tmp_path / name).stat().st_size > 0
     assert len(paths["logs"]) == 6 and all(p.exists() for p in paths["logs"])
-    assert pl.read_parquet(tmp_path / "summary.parquet").height == 30
+    assert pl.read_parquet(tmp_path / "summary.parquet").height == 36  # 6 cells x 6 planners
     assert pl.read_parquet(tmp_path / "trials.parquet").height == table.height
     assert "quick" in (tmp_path / "report.md").read_text()
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
+
+
+def _two_planner_table(ok_hd: int, ok_line: int, n: int = 10, t_hd: float = 1.0,
+                       t_line: float = 4.0) -> pl.DataFrame:
+    """ERTC-HD and ERTC-line on one box cell: the first ``ok_*`` of ``n`` runs succeed."""
+    prof = dataclasses.replace(get_profile("quick"), tasks=("box_place",), conditions=("condition1",),
+                               planners=("ERTC-HD", "ERTC-line"), problems=n)
+    ids = {("box_place", "condition1"): [f"box_place/condition1/{i:03d}" for i in range(n)]}
+    rows = []
+    for s in trial_specs(prof, ids, seed=0):
+        ok = s.problem_index < (ok_hd if s.planner == "ERTC-HD" else ok_line)
+        t = t_hd if s.planner == "ERTC-HD" else t_line
+        m = {"status": "EXACT", "time_s": t + 0.01 * s.problem_index, "path_valid": True,
+             "n_waypoints": 5} if ok else {"status": "TIMEOUT", "time_s": s.time_limit, "n_waypoints": 0}
+        rows.append(make_row(s, m | {"hostname": "h", "memory_mb": 1.0, "state_checks": 1, "motion_checks": 1,
+                                    "tree_start": 1, "tree_goal": 1}))
+    return rows_frame(rows)
+
+
+@pytest.mark.parametrize(("ok_hd", "ok_line", "t_hd", "t_line", "verdict"), [
+    (10, 2, 1.0, 1.0, "helped"),                      # more successes (Fisher)
+    (2, 10, 1.0, 1.0, "hurt"),
+    (10, 10, 0.5, 3.0, "helped"),                     # the same successes, faster (Mann-Whitney)
+    (10, 10, 3.0, 0.5, "hurt"),
+    (6, 5, 1.0, 1.0, "no significant difference"),
+    (0, 0, 1.0, 1.0, "shows nothing"),                # a tie at 0 % is no evidence
+])
+def test_prior_verdict_compares_ertc_hd_with_ertc_line(ok_hd, ok_line, t_hd, t_line, verdict):
+    from ertchd.bench._ablation import prior_verdicts
+
+    table = _two_planner_table(ok_hd, ok_line, t_hd=t_hd, t_line=t_line)
+    (v,) = prior_verdicts(summary(table), significance(table))
+    assert v["verdict"] == verdict
+    assert f"ERTC-HD solved {ok_hd}/10" in v["sentence"] and f"ERTC-line {ok_line}/10" in v["sentence"]
+    md = markdown_report(summary(table), time_reduction(summary(table)), significance(table))
+    assert "## Did the human prior help? (ERTC-HD vs ERTC-line)" in md and v["sentence"] in md
+
+
+def test_prior_verdict_says_when_the_ablation_did_not_run(table):
+    from ertchd.bench._ablation import prior_verdicts
+
+    only_hd = table.filter(pl.col("planner") != "ERTC-line")
+    vs = prior_verdicts(summary(only_hd), significance(only_hd))
+    assert len(vs) == 6 and {v["verdict"] for v in vs} == {"not measured"}
+    assert "ERTC-line did not run" in vs[0]["sentence"]

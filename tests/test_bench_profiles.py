@@ -6,8 +6,8 @@ import json
 import pytest
 
 from ertchd.bench import (
+    BENCHMARK_PLANNERS,
     MIN_RUNS,
-    PAPER_PLANNERS,
     PROFILES,
     Profile,
     get_profile,
@@ -22,19 +22,19 @@ def test_paper_profile_is_the_papers_protocol():
     p = get_profile("paper")
     assert p.tasks == ("shelf_pick", "box_place", "hook_hang")
     assert p.conditions == ("condition1", "condition2")
-    assert p.planners == PAPER_PLANNERS
+    assert p.planners == BENCHMARK_PLANNERS
     assert all(p.n_problems(t, "condition1") == 100 for t in p.tasks)
     assert all(p.n_problems(t, "condition2") is None for t in p.tasks)
     assert p.repeats == 20
     assert [p.time_limit(t) for t in p.tasks] == [60.0, 20.0, 60.0]
     counts = {(t, "condition2"): n for t, n in zip(p.tasks, (6, 8, 7), strict=True)}
-    # 5 planners x 20 repeats x (100 + 6 | 8 | 7 problems) x limit
-    assert worst_case_seconds(p, counts) == pytest.approx(5 * 20 * (106 * 60 + 108 * 20 + 107 * 60))
+    # 6 planners x 20 repeats x (100 + 6 | 8 | 7 problems) x limit
+    assert worst_case_seconds(p, counts) == pytest.approx(6 * 20 * (106 * 60 + 108 * 20 + 107 * 60))
 
 
 def test_quick_fits_ten_minutes_on_two_cores_even_if_everything_times_out():
     q = get_profile("quick")
-    assert set(q.planners) == set(PAPER_PLANNERS)
+    assert set(q.planners) == set(BENCHMARK_PLANNERS)
     assert [q.time_limit(t) for t in q.tasks] == [10.0, 5.0, 10.0]
     assert worst_case_seconds(q, workers=2) <= 600 - 60
     t = get_profile("tiny")
@@ -45,15 +45,15 @@ def test_quick_fits_ten_minutes_on_two_cores_even_if_everything_times_out():
 
 def test_standard_profile_budget_as_documented():
     s = get_profile("standard")
-    assert s.planners == PAPER_PLANNERS
+    assert s.planners == BENCHMARK_PLANNERS
     assert [s.time_limit(t) for t in s.tasks] == [60.0, 20.0, 60.0]  # the paper's limits
     assert [s.n_problems(t, "condition1") for t in s.tasks] == [5, 10, 5]
     assert all(s.n_problems(t, "condition2") is None for t in s.tasks)  # all 6 / 8 / 7
     assert s.repeats == 1
-    # the docstring's arithmetic: 5 planners x (11 x 60 + 18 x 20 + 12 x 60) s, halved on 2 workers
-    assert worst_case_seconds(s) == 5 * (11 * 60 + 18 * 20 + 12 * 60) == 8700
-    assert worst_case_seconds(s, workers=2) == 4350.0
-    assert "4350 s = 72.5 min" in (profiles_module.__doc__ or "")
+    # the docstring's arithmetic: 6 planners x (11 x 60 + 18 x 20 + 12 x 60) s, halved on 2 workers
+    assert worst_case_seconds(s) == 6 * (11 * 60 + 18 * 20 + 12 * 60) == 10440
+    assert worst_case_seconds(s, workers=2) == 5220.0
+    assert "5220 s = 87 min" in (profiles_module.__doc__ or "")
     # every cell has at least the report's evidence threshold of runs
     sizes = {"condition1": None, "condition2": CONDITION2_PROBLEMS}
     for t in s.tasks:

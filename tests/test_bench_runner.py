@@ -381,7 +381,7 @@ def test_real_planner_through_the_runner(tmp_path):
     assert t["path_valid"].all() and (t["path_length"] >= math.dist([0.1, 0.1], [0.9, 0.9]) - 1e-9).all()
 
 
-def test_executor_builds_both_ertc_planners_with_the_contexts_settings(tmp_path):
+def test_executor_builds_the_ertc_planners_with_the_contexts_settings(tmp_path):
     import pickle
 
     from ertchd.bench import TrialContext, TrialExecutor
@@ -394,13 +394,15 @@ def test_executor_builds_both_ertc_planners_with_the_contexts_settings(tmp_path)
     ExperienceDatabase(paths, sources="rrtc", tasks="box_place", channels="any").save(rrtc)
     dbs = dict(human_databases={"box_place/mocap": str(human)}, rrtc_databases={"box_place": str(rrtc)})
     default = TrialExecutor(TrialContext(**dbs))
-    for name in ("ERTC-HD", "ERTC-RRTC"):
+    for name in ("ERTC-HD", "ERTC-line", "ERTC-RRTC"):
         p = default.planner(name, "box_place", "condition2")
         assert (p.name, p.radius, p.min_frac, p.max_frac) == (name, 10.0, 0.05, 0.10)
+    # the ablation: the same ERTC without a database (the straight line), whatever the context has
+    assert default.planner("ERTC-line", "box_place", "condition2").database is None
     ctx = TrialContext(**dbs, ertc_radius=20.0, ertc_min_frac=0.02, ertc_max_frac=0.05)
     ex = pickle.loads(pickle.dumps(TrialExecutor(ctx)))  # what a Dask worker receives
     assert ex.context == ctx
-    for name in ("ERTC-HD", "ERTC-RRTC"):
+    for name in ("ERTC-HD", "ERTC-line", "ERTC-RRTC"):
         p = ex.planner(name, "box_place", "condition2")
         assert (p.radius, p.min_frac, p.max_frac) == (20.0, 0.02, 0.05)
     prof = dataclasses.replace(_profile(), ertc_radius=5.0)

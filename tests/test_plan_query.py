@@ -239,3 +239,17 @@ def test_force_replaces_an_old_result(box, tmp_path):
     assert _plan(box, out, "--time-limit", "0.001", "--force", "--seed", "5").exit_code == 3
     assert json.loads((out / "plan.json").read_text())["seed"] == 5
     assert sorted(f.name for f in tmp_path.iterdir()) == ["q"]
+
+
+def test_ertc_line_plans_without_a_database_and_refuses_one(box, tmp_path):
+    """ERTC-line, the no-experience ablation: no --database needed, one given is refused."""
+    p = box["problem"]
+    args = ["plan", "--scene", "box_place", "--target", str(TARGET), "--planner", "ERTC-line",
+            "--start", _q(p.start), "--goal", _q(p.goal), "--seed", "0"]
+    res = runner.invoke(app, [*args, "--out", str(tmp_path / "line")])
+    assert res.exit_code == 0, res.output
+    record = json.loads((tmp_path / "line" / "plan.json").read_text())
+    assert record["planner"] == "ERTC-line" and record["database"] is None
+    res = runner.invoke(app, [*args, "--database", str(box["db"]), "--out", str(tmp_path / "bad")])
+    assert res.exit_code == 2 and "takes no --database" in res.output
+    assert not (tmp_path / "bad").exists()

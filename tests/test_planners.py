@@ -12,6 +12,7 @@ import pytest
 from ertchd.planners import (
     ERTC,
     GMRRRT,
+    LINE_WAYPOINTS,
     OMPL_STATUS_MAP,
     CountingChecker,
     ExperienceSet,
@@ -25,6 +26,7 @@ from ertchd.planners import (
     RRTConnect,
     StateValidityChecker,
     check_time_limit,
+    line_experience,
     map_experience,
     select_experience,
     validate_path,
@@ -337,6 +339,33 @@ def test_ertc_repairs_in_6d() -> None:
     res = ERTC(db).solve(problem, 10.0, seed=0)
     assert_good_path(res, problem)
     assert res.info["mapped_returned"] is False
+
+
+def test_ertc_without_database_follows_the_straight_line() -> None:
+    """ERTC(None): OMPL ERTConnect's no-experience default, the joint-space line start → goal."""
+    start, goal = np.array([0.1, 0.5]), np.array([0.9, 0.5])  # through the gap: the line is free
+    res = ERTC(None).solve(wall_problem(start=start, goal=goal), 5.0, seed=0)
+    assert res.solved and res.info["solved_by"] == "mapping"
+    assert res.info["experience_index"] == -1 and res.info["selection_cost"] == 0.0
+    np.testing.assert_allclose(res.path, np.linspace(start, goal, LINE_WAYPOINTS), atol=1e-12)
+    np.testing.assert_allclose(line_experience(start, goal, 3), [start, (start + goal) / 2, goal])
+    with pytest.raises(ValueError, match="n_waypoints must be an integer >= 2"):
+        line_experience(start, goal, 1)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_ertc_without_database_repairs_the_line(seed: int) -> None:
+    """Through the wall the line is the reference the trees morph: the same search as a
+    database holding only that line."""
+    start, goal = np.array([0.1, 0.3]), np.array([0.9, 0.3])
+    problem = wall_problem(start=start, goal=goal)
+    res = ERTC(None).solve(problem, 10.0, seed=seed, max_iterations=400)
+    assert_good_path(res, problem)
+    assert res.info["mapped_returned"] is False
+    same = ERTC(ExperienceSet(line_experience(start, goal)[None])).solve(
+        problem, 10.0, seed=seed, max_iterations=400)
+    np.testing.assert_array_equal(res.path, same.path)
+    assert res.iterations == same.iterations
 
 
 @pytest.mark.parametrize(

@@ -28,6 +28,8 @@ from ertchd.bench._metrics import measures_from_result, path_length, path_smooth
 from ertchd.bench._paper import MIN_RUNS, PAPER_RESULTS
 from ertchd.bench._plan import EXIT_CODES, PlanQueryError, plan_query
 from ertchd.bench._profiles import (
+    ABLATION_PLANNERS,
+    BENCHMARK_PLANNERS,
     PAPER_PLANNERS,
     PAPER_TIME_LIMITS,
     PROFILES,
@@ -44,6 +46,8 @@ from ertchd.bench._stats import bootstrap_ci, significance, summary, time_reduct
 from ertchd.bench._store import ResultStore
 
 __all__ = [
+    "ABLATION_PLANNERS",
+    "BENCHMARK_PLANNERS",
     "CHANNEL_OF_CONDITION",
     "EXIT_CODES",
     "MIN_RUNS",

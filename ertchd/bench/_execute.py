@@ -44,10 +44,10 @@ class TrialContext:
     gmr_components : int
         Mixture components of GMR-RRT's model.
     ertc_radius : float
-        Tubular radius of both ERTC planners (ERTC-HD, ERTC-RRTC); default the authors' 10
+        Tubular radius of the ERTC planners (ERTC-HD, ERTC-line, ERTC-RRTC); default the authors' 10
         (`Profile.ertc_radius`).
     ertc_min_frac, ertc_max_frac : float
-        Micro-experience length bounds of both ERTC planners, fractions of the experience.
+        Micro-experience length bounds of the ERTC planners, fractions of the experience.
     fast_checker : bool
         Planning worlds use the fast path (default); False gives the PyBullet-only check, for
         comparisons.  The auditor is PyBullet-only either way.
@@ -81,7 +81,7 @@ class TrialContext:
         return tdef
 
     def ertc_settings(self) -> dict[str, float]:
-        """Keyword arguments of :class:`~ertchd.planners.ERTC` for both ERTC planners."""
+        """Keyword arguments of :class:`~ertchd.planners.ERTC` for the ERTC planners."""
         return {"radius": float(self.ertc_radius), "min_frac": float(self.ertc_min_frac),
                 "max_frac": float(self.ertc_max_frac)}
 
@@ -167,6 +167,8 @@ class TrialExecutor:
         """The planner object called ``name`` for a task and condition."""
         if name == "ERTC-HD":
             return ERTC(self._human(task, condition), name=name, **self.context.ertc_settings())
+        if name == "ERTC-line":
+            return ERTC(None, name=name, **self.context.ertc_settings())
         if name == "ERTC-RRTC":
             try:
                 path = self.context.rrtc_databases[task]

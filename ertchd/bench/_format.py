@@ -9,7 +9,7 @@ import polars as pl
 
 from ertchd.tasks import TASK_NAMES
 
-from ._profiles import PAPER_PLANNERS
+from ._profiles import BENCHMARK_PLANNERS
 
 __all__ = [
     "COND_LABEL",
@@ -46,10 +46,18 @@ def pct(v: Any, digits: int = 0) -> str:
     return "–" if v is None else f"{100 * v:.{digits}f} %"
 
 
-def sec(v: Any, digits: int = 1) -> str:
-    """Seconds, ``"3.9 s"``; ``"–"`` when missing."""
+def sec(v: Any, digits: int | None = None) -> str:
+    """Seconds, ``"3.9 s"``; ``"–"`` when missing.
+
+    ``digits`` decimals; by default one from 1 s up and two significant digits below
+    (``"0.032 s"``, not ``"0.0 s"``: sub-second times are the box's and a mapped
+    experience's)."""
     v = num(v)
-    return "–" if v is None else f"{v:.{digits}f} s"
+    if v is None:
+        return "–"
+    if digits is None:
+        digits = 1 if abs(v) >= 1.0 or v == 0.0 else max(1, 1 - math.floor(math.log10(abs(v))))
+    return f"{v:.{digits}f} s"
 
 
 def pvalue(v: Any) -> str:
@@ -82,9 +90,11 @@ def task_label(task: str) -> str:
 
 
 def planner_order(summary_df: pl.DataFrame) -> list[str]:
-    """Planners of ``summary_df``: the paper's in its order, then the others sorted."""
+    """Planners of ``summary_df``: the benchmark's in their order (the paper's, ERTC-line after
+    ERTC-HD), then the others sorted."""
     names = summary_df["planner"].unique().to_list() if summary_df.height else []
-    return [p for p in PAPER_PLANNERS if p in names] + sorted(n for n in names if n not in PAPER_PLANNERS)
+    known = [p for p in BENCHMARK_PLANNERS if p in names]
+    return known + sorted(n for n in names if n not in BENCHMARK_PLANNERS)
 
 
 def task_order(summary_df: pl.DataFrame) -> list[str]:

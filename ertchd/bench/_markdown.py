@@ -11,9 +11,10 @@ from typing import Any
 
 import polars as pl
 
+from ._ablation import ABLATION_OF, prior_verdicts
 from ._claims import where_we_differ
 from ._format import COND_LABEL, lookup, pct, pvalue, reduction, sec, task_order
-from ._paper import MIN_RUNS, PAPER_RESULTS
+from ._paper import ALPHA, MIN_RUNS, PAPER_RESULTS
 
 __all__ = ["markdown_report"]
 
@@ -65,6 +66,7 @@ def markdown_report(
         ["# ERTC-HD benchmark report", ""]
         + _run_section(summary_df, paper_numbers, meta)
         + _results_section(summary_df)
+        + _ablation_section(summary_df, significance_df)
         + _paper_section(summary_df, reductions, paper_numbers)
         + _significance_section(significance_df)
         + _differences_section(diff)
@@ -291,6 +293,23 @@ def _paper_rows_overall(
             [f"time reduction vs {base}, all tasks & conditions", f"{pct(lo)} – {pct(hi)}", ours, n_range]
         )
     return rows
+
+
+def _ablation_section(summary_df: pl.DataFrame, significance_df: pl.DataFrame) -> list[str]:
+    """One sentence per task and condition: did the human prior help (ERTC-HD vs ERTC-line)?"""
+    verdicts = prior_verdicts(summary_df, significance_df)
+    if not verdicts:
+        return []
+    return [
+        f"## Did the human prior help? (ERTC-HD vs {ABLATION_OF['ERTC-HD']})",
+        "",
+        f"{ABLATION_OF['ERTC-HD']} is the same ERTC (radius, micro-experience lengths, checker, "
+        "problems and seeds) given no experience: OMPL ERTConnect's default, the straight "
+        "joint-space line from start to goal.  The difference is the human-derived database's "
+        "effect.  Tests: Fisher's exact test on successes, then Mann–Whitney U on the time over "
+        f"all runs (failures at the limit), at alpha = {ALPHA}.",
+        "",
+    ] + _bullets([v["sentence"] for v in verdicts])
 
 
 def _significance_section(significance_df: pl.DataFrame) -> list[str]:

@@ -259,6 +259,14 @@ def _make_planner(name: str, database: Any, gmr: Any, task: str,
             notes.append(f"{name} does not use a GMR model; --gmr ignored")
         db, info = _load_database(database, name, task)
         return ERTC(db, name=name, **TrialContext().ertc_settings()), info
+    if name == "ERTC-line":
+        if database is not None:
+            raise PlanQueryError("ERTC-line is ERTC without experience (the straight joint-space "
+                                 "line start → goal); it takes no --database: use --planner ERTC-HD "
+                                 "to plan with one")
+        if gmr is not None:
+            notes.append(f"{name} does not use a GMR model; --gmr ignored")
+        return ERTC(None, name=name, **TrialContext().ertc_settings()), None
     for given, what in ((database, "database"), (gmr if name != "GMR-RRT" else None, "GMR model")):
         if given is not None:
             notes.append(f"{name} does not use a {what}; ignored")
@@ -482,8 +490,8 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         Planning World with the fast path (default) or PyBullet-only; the auditor is
         PyBullet-only either way.
     max_iterations : int, optional
-        Also stop after this many iterations (ERTC-HD, ERTC-RRTC, GMR-RRT, RRT-Connect): with
-        it the same seed makes the same search on any machine.
+        Also stop after this many iterations (ERTC-HD, ERTC-line, ERTC-RRTC, GMR-RRT,
+        RRT-Connect): with it the same seed makes the same search on any machine.
 
     Returns
     -------

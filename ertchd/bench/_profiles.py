@@ -5,22 +5,24 @@ Four built-in profiles live in `PROFILES`:
 ``paper``
     The paper's protocol (§IV-B, methods.md §1): condition 1 = 100 problems per task,
     condition 2 = all problems (6 / 8 / 7), 20 runs per problem, time limits 60 / 20 / 60 s,
-    the paper's four planners plus OMPL's RRT-Connect as a peer check of ours.
+    the paper's four planners plus OMPL's RRT-Connect as a peer check of ours, and ERTC-line,
+    ERTC without experience (the ablation: does the human prior help?).
 ``standard``
     Numbers worth reading on 2 cores in about an hour: the paper's time limits (60 / 20 / 60 s)
-    and all five planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
+    and all six planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
     1 run each, so every cell has at least 5 runs (the report's evidence threshold,
     ``MIN_RUNS`` in `ertchd.bench._paper`).  Budget, 2 workers:
 
     * worst case (`worst_case_seconds`, every trial at its limit):
-      ``5 planners x (11 x 60 + 18 x 20 + 12 x 60) s = 5 x 1740 s = 8700`` planner-seconds,
-      4350 s = 72.5 min on 2 workers.
+      ``6 planners x (11 x 60 + 18 x 20 + 12 x 60) s = 6 x 1740 s = 10440`` planner-seconds,
+      5220 s = 87 min on 2 workers.
     * expected: RRT-Connect and OMPL-RRTConnect almost always time out on the shelf and the
       hooks (OMPL: 3 % of nominal runs at 60 s, ``benchmarks/scene_difficulty.py``), and so do
       ERTC-RRTC and GMR-RRT in most cells (the quick profile's table in README.md).  Per
-      problem, all five planners together, failures at the limit: shelf ~ 15 + 55 + 45 + 58 +
-      58 = 230 s, box ~ 1 + 1 + 20 + 3 + 5 = 30 s, hook ~ 30 + 58 + 60 + 59 + 59 = 265 s, so
-      ``11 x 230 + 18 x 30 + 12 x 265 = 6250`` planner-seconds, ~52 min on 2 workers.
+      problem, the paper's five planners together, failures at the limit: shelf ~ 15 + 55 + 45
+      + 58 + 58 = 230 s, box ~ 1 + 1 + 20 + 3 + 5 = 30 s, hook ~ 30 + 58 + 60 + 59 + 59 = 265 s,
+      and ERTC-line ~ 5 / 0.1 / 8 s (issue 22's fresh problems), so
+      ``11 x 235 + 18 x 30 + 12 x 273 = 6400`` planner-seconds, ~53 min on 2 workers.
     * before the trials, one process: 2 demonstrations per target and channel
       (42 RGB demonstrations of 2.5-5 s at 60 fps, rendered at ~40 frames/s: ~5 min),
       100 human-derived experiences per database (~2 s each), the ERTC-RRTC database (below,
@@ -38,16 +40,17 @@ Four built-in profiles live in `PROFILES`:
     The whole pipeline within about 10 min on 2 cores: one demonstration per target and
     channel (6 / 8 / 7 per task), 100 human-derived experiences, up to 10 RRT-Connect
     experiences within 30 s per task (a bound; the hooks seldom get one), then 2 problems per
-    task and condition, 1 repeat, time limits 10 / 5 / 10 s, all five planners: 60 trials, at most
-    ``10 x (10 + 5 + 10) x 2 = 500`` planner-seconds = 4.2 min on 2 workers (see
+    task and condition, 1 repeat, time limits 10 / 5 / 10 s, all six planners: 72 trials, at most
+    ``12 x (10 + 5 + 10) x 2 = 600`` planner-seconds = 5 min on 2 workers (see
     `worst_case_seconds`) if every trial timed out.
 ``tiny``
     For tests and smoke runs: 1 problem, 1 repeat, 2 s per trial.
 
 Every number is a field: ``dataclasses.replace(PROFILES["quick"], repeats=3)`` or a JSON/TOML file
 (`load_profile`) tunes a profile without code changes.  ERTC's settings (tubular radius,
-micro-experience length fractions) are fields too and reach both ERTC planners (ERTC-HD and
-ERTC-RRTC) through the trial executor; the default radius is the authors' 10 (OMPL's is 5).
+micro-experience length fractions) are fields too and reach the ERTC planners (ERTC-HD,
+ERTC-line and ERTC-RRTC) through the trial executor; the default radius is the authors' 10
+(OMPL's is 5).
 """
 
 from __future__ import annotations
@@ -64,6 +67,8 @@ from ertchd.bench import _profile_fields as check
 from ertchd.tasks import CONDITIONS, TASK_NAMES, TASKS
 
 __all__ = [
+    "ABLATION_PLANNERS",
+    "BENCHMARK_PLANNERS",
     "CONDITION2_PROBLEMS",
     "PAPER_PLANNERS",
     "PAPER_TIME_LIMITS",
@@ -79,8 +84,13 @@ __all__ = [
 # 2 = motion capture + nominal scene) are the tasks': ``ertchd.tasks.TASK_NAMES``, ``CONDITIONS``.
 #: Planners of the paper plus OMPL's RRT-Connect (peer check of our RRT-Connect).
 PAPER_PLANNERS: tuple[str, ...] = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect")
+#: The same ERTC without a learned prior (OMPL ERTConnect's no-experience default, the
+#: straight joint-space line): the ablation that says whether the human prior helps.
+ABLATION_PLANNERS: tuple[str, ...] = ("ERTC-line",)
+#: What every built-in profile runs: the paper's planners with the ablation beside ERTC-HD.
+BENCHMARK_PLANNERS: tuple[str, ...] = (PAPER_PLANNERS[0], *ABLATION_PLANNERS, *PAPER_PLANNERS[1:])
 #: Planner names the trial executor (``_execute.TrialExecutor``) knows.
-PLANNERS: tuple[str, ...] = (*PAPER_PLANNERS, "OMPL-BKPIECE1")
+PLANNERS: tuple[str, ...] = (*BENCHMARK_PLANNERS, "OMPL-BKPIECE1")
 #: Time limit per task in seconds (paper §IV-B): each task's ``TaskDef.time_limit``.
 PAPER_TIME_LIMITS: dict[str, float] = {t: d.time_limit for t, d in TASKS.items()}
 #: Number of condition-2 problems per task (one per object / slot / hook): ``TaskDef.n_targets``.
@@ -130,10 +140,11 @@ class Profile:
         what it has, possibly nothing (then ERTC-RRTC's trials of that task fail, saying there
         is no database); None: until ``rrtc_experiences`` are found.
     ertc_radius : float, optional
-        Tubular radius ``R`` of both ERTC planners (ERTC-HD, ERTC-RRTC) in joint-space units;
+        Tubular radius ``R`` of the ERTC planners (ERTC-HD, ERTC-line, ERTC-RRTC) in joint-space
+        units;
         default 10, the authors' value (OMPL's default is 5).
     ertc_min_frac, ertc_max_frac : float, optional
-        Micro-experience length bounds of both ERTC planners as fractions of the experience
+        Micro-experience length bounds of the ERTC planners as fractions of the experience
         (default 0.05 and 0.10, the paper's 5 %–10 %); ``0 < min < max <= 1``.
 
     Raises
@@ -271,7 +282,7 @@ PROFILES: dict[str, Profile] = {
         name="paper",
         tasks=TASK_NAMES,
         conditions=CONDITIONS,
-        planners=PAPER_PLANNERS,
+        planners=BENCHMARK_PLANNERS,
         problems={t: {"condition1": 100, "condition2": None} for t in TASK_NAMES},
         repeats=20,
         time_limits=PAPER_TIME_LIMITS,
@@ -281,7 +292,7 @@ PROFILES: dict[str, Profile] = {
         name="standard",
         tasks=TASK_NAMES,
         conditions=CONDITIONS,
-        planners=PAPER_PLANNERS,
+        planners=BENCHMARK_PLANNERS,
         problems={
             "shelf_pick": {"condition1": 5, "condition2": None},
             "box_place": {"condition1": 10, "condition2": None},
@@ -300,7 +311,7 @@ PROFILES: dict[str, Profile] = {
         name="quick",
         tasks=TASK_NAMES,
         conditions=CONDITIONS,
-        planners=PAPER_PLANNERS,
+        planners=BENCHMARK_PLANNERS,
         problems=2,
         repeats=1,
         time_limits={"shelf_pick": 10.0, "box_place": 5.0, "hook_hang": 10.0},
@@ -315,7 +326,7 @@ PROFILES: dict[str, Profile] = {
         name="tiny",
         tasks=TASK_NAMES,
         conditions=CONDITIONS,
-        planners=PAPER_PLANNERS,
+        planners=BENCHMARK_PLANNERS,
         problems=1,
         repeats=1,
         time_limits={t: 2.0 for t in TASK_NAMES},

@@ -56,8 +56,9 @@ def plan(
                                                        "task: ERTC-HD's human one, or ERTC-RRTC's.")] = None,
     gmr: Annotated[Path | None, typer.Option(help="GMR-RRT's model (gmr.npz from `ertchd experiences`).")]
     = None,
-    planner: Annotated[str, typer.Option(help="ERTC-HD, ERTC-RRTC, GMR-RRT, RRT-Connect, "
-                                              "OMPL-RRTConnect or OMPL-BKPIECE1.")] = "ERTC-HD",
+    planner: Annotated[str, typer.Option(help="ERTC-HD, ERTC-line (no experience), ERTC-RRTC, "
+                                              "GMR-RRT, RRT-Connect, OMPL-RRTConnect or "
+                                              "OMPL-BKPIECE1.")] = "ERTC-HD",
     target: Annotated[int, typer.Option(help="Target whose scene variant to use (a built-in task: "
                                              "its nominal scene).")] = 0,
     time_limit: Annotated[float | None, typer.Option(help="Seconds (default: the task's, 60 / 20 / 60).")]

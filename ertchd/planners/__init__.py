@@ -22,7 +22,7 @@ True
 """
 
 from ._base import Outcome, Planner
-from ._ertc import ERTC, map_experience, select_experience
+from ._ertc import ERTC, LINE_WAYPOINTS, line_experience, map_experience, select_experience
 from ._gmr import GaussianMixtureRegression
 from ._gmrrrt import GMRRRT
 from ._ompl import OMPL_STATUS_MAP, OMPLPlanner
@@ -47,6 +47,7 @@ __all__ = [
     "GMRRRT",
     "GaussianMixtureRegression",
     "JointSpace",
+    "LINE_WAYPOINTS",
     "MotionValidator",
     "OMPLPlanner",
     "OMPL_STATUS_MAP",
@@ -60,6 +61,7 @@ __all__ = [
     "StateValidityChecker",
     "check_time_limit",
     "default_range",
+    "line_experience",
     "map_experience",
     "path_length",
     "select_experience",

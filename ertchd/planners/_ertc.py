@@ -20,7 +20,44 @@ from ._protocols import CountingChecker
 from ._space import JointSpace
 from ._tree import NodeBuffer
 
-__all__ = ["ERTC", "map_experience", "select_experience"]
+__all__ = ["ERTC", "LINE_WAYPOINTS", "line_experience", "map_experience", "select_experience"]
+
+LINE_WAYPOINTS = 101
+"""Waypoints of the straight-line experience (`line_experience`): the human experiences'
+``N``, so ERTC with the line and ERTC with a database differ only in the experience's shape
+(the same micro-experience lengths of 5-10 waypoints and tube radius per phase).  OMPL's
+``ERTConnect`` uses 50 states; the fractions make the two the same search up to the check
+resolution of a segment."""
+
+
+def line_experience(start: ArrayLike, goal: ArrayLike, n_waypoints: int = LINE_WAYPOINTS
+                    ) -> NDArray[np.float64]:
+    """The straight joint-space line ``start → goal`` in ``n_waypoints`` evenly spaced points.
+
+    OMPL ``ERTConnect``'s experience when it is given none (``getMotionStates`` from start to
+    goal, endpoints included): the no-experience ablation of ERTC (``ERTC(None)``).
+
+    Parameters
+    ----------
+    start, goal : array_like, shape (n,)
+    n_waypoints : int, optional
+        At least 2.
+
+    Returns
+    -------
+    ndarray, shape (n_waypoints, n)
+        Row ``k`` is ``start + (k / (n_waypoints - 1)) (goal - start)``; the first and last
+        rows are ``start`` and ``goal`` exactly.
+    """
+    if int(n_waypoints) != n_waypoints or n_waypoints < 2:
+        raise ValueError(f"n_waypoints must be an integer >= 2, got {n_waypoints!r}")
+    s = np.asarray(start, dtype=float)
+    g = np.asarray(goal, dtype=float)
+    t = np.linspace(0.0, 1.0, int(n_waypoints))
+    out = s[None, :] + t[:, None] * (g - s)[None, :]
+    out[0] = s
+    out[-1] = g
+    return out
 
 
 def select_experience(
@@ -222,7 +259,10 @@ class ERTC(Planner):
 
     1. **Selection.** The experience with the smallest
        ``min(d(s, s') + d(g, g'), d(s, g') + d(g, s'))`` is used, reversed when the second
-       term wins (see `select_experience`).
+       term wins (see `select_experience`).  With ``database=None`` the experience is the
+       straight joint-space line from start to goal in `LINE_WAYPOINTS` points
+       (`line_experience`), OMPL ``ERTConnect``'s default when it is given no experience:
+       the same planner without a learned prior (the benchmark's ``ERTC-line``).
     2. **Initial mapping.** ``e'[k] = e[k] + b + (k / (N-1)) l`` with ``b = s - e[0]``,
        ``l = g - (e[N-1] + b)`` (see `map_experience`), clipped to the joint limits as OMPL's
        ``enforceBounds`` does. If every consecutive pair passes ``check_motion``, ``e'`` is
@@ -261,10 +301,11 @@ class ERTC(Planner):
 
     Parameters
     ----------
-    database : object
+    database : object or None
         Anything with ``paths`` of shape (m, N, n) and optionally ``starts`` and ``goals`` of
         shape (m, n) (default: first/last waypoints), e.g. `ExperienceSet`. Checked at solve
-        time: an empty or mismatched database gives ``PlanStatus.INVALID_INPUT``.
+        time: an empty or mismatched database gives ``PlanStatus.INVALID_INPUT``.  None: no
+        experience, the straight line start → goal (step 1).
     radius : float, optional
         Tubular radius ``R`` in joint-space units. Default 10, the value the ERTC authors used
         (methods.md §5); OMPL's ``ERTConnect`` defaults to 5.
@@ -275,7 +316,7 @@ class ERTC(Planner):
 
     Notes
     -----
-    ``PlanResult.info`` holds ``experience_index``, ``experience_reversed``,
+    ``PlanResult.info`` holds ``experience_index`` (-1 for the straight line), ``experience_reversed``,
     ``selection_cost``, ``mapped_returned``, ``mapped_experience`` (N, n), ``min_inc``,
     ``max_inc`` and ``solved_by`` (``"mapping"``, ``"start_tree"``, ``"goal_tree"`` or
     ``"connect"``).
@@ -304,16 +345,23 @@ class ERTC(Planner):
         self.name = name
 
     def __repr__(self) -> str:
-        return f"ERTC(radius={self.radius}, min_frac={self.min_frac}, max_frac={self.max_frac})"
+        line = ", straight line" if self.database is None else ""
+        return f"ERTC(radius={self.radius}, min_frac={self.min_frac}, max_frac={self.max_frac}{line})"
 
     counts_iterations = True
 
     def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
                deadline: float, max_iterations: float = math.inf) -> Outcome:
-        db = _database_arrays(self.database, problem.space.dim)
-        if isinstance(db, str):
-            return Outcome(PlanStatus.INVALID_INPUT, message=db)
-        exp, info = self._mapped_experience(problem, *db)
+        if self.database is None:
+            raw, selection = line_experience(problem.start, problem.goal), (-1, False, 0.0)
+        else:
+            db = _database_arrays(self.database, problem.space.dim)
+            if isinstance(db, str):
+                return Outcome(PlanStatus.INVALID_INPUT, message=db)
+            paths, starts, goals = db
+            selection = select_experience(starts, goals, problem.start, problem.goal)
+            raw = paths[selection[0]][::-1] if selection[1] else paths[selection[0]]
+        exp, info = self._mapped_experience(problem, raw, selection)
         # --- 2. the mapped experience as is
         mapped_ok = self._check_mapped(exp, info["max_inc"], checker, deadline)
         if mapped_ok is None:
@@ -327,14 +375,14 @@ class ERTC(Planner):
         # --- 3.-5. two experience trees
         return self._grow_trees(problem, exp, info, checker, rng, deadline, max_iterations)
 
-    def _mapped_experience(self, problem: Problem, paths: NDArray[np.float64],
-                           starts: NDArray[np.float64], goals: NDArray[np.float64]
+    def _mapped_experience(self, problem: Problem, raw: NDArray[np.float64],
+                           selection: tuple[int, bool, float]
                            ) -> tuple[NDArray[np.float64], dict[str, Any]]:
-        """Steps 1-2a: the selected experience mapped onto the query and clipped, shape
-        (N, n), and the result's ``info`` (selection, micro-experience bounds)."""
+        """Step 2a: the selected experience ``raw`` (N, n), already reversed if so selected,
+        mapped onto the query and clipped, and the result's ``info`` (``selection``: index,
+        reversed, cost; micro-experience bounds)."""
         space = problem.space
-        idx, rev, cost = select_experience(starts, goals, problem.start, problem.goal)
-        raw = paths[idx][::-1] if rev else paths[idx]
+        idx, rev, cost = selection
         exp = space.clip(map_experience(raw, problem.start, problem.goal))
         exp[0] = problem.start
         exp[-1] = problem.goal
