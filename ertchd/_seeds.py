@@ -14,6 +14,9 @@ same distribution, as the paper asks for ERTC-RRTC's training problems).  Names 
     RRT-Connect's seeds while building that database.
 ``experiences/draws``
     The human-derived databases' start/goal draws (per task and channel).
+``problems/validation``
+    Fresh condition-1 problems for checks outside the benchmark (``benchmarks/prior_ablation.py``:
+    does the human prior help?), so that no setting is chosen on the benchmark's own draws.
 
 Trials keep their own derivation (``ertchd.bench.trial_seed``: root + task, condition, problem,
 repeat); demonstrations draw from the root seed in ``ertchd.demo``.
@@ -28,7 +31,7 @@ import numpy as np
 __all__ = ["STREAMS", "stream_generator", "stream_seed", "stream_sequence"]
 
 STREAMS = ("problems/benchmark", "problems/rrtc-training", "planner/rrtc-training",
-           "experiences/draws")
+           "experiences/draws", "problems/validation")
 """The known stream names (a typo must not silently create a new stream)."""
 
 

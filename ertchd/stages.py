@@ -27,7 +27,7 @@ import numpy as np
 
 from ertchd._progress import report_progress
 from ertchd.demo import DemoDataError, import_user_demonstrations, load_demonstrations, record_demonstrations
-from ertchd.experience import build_human_database, fit_feature_dmp, fit_gmr, save_gmr
+from ertchd.experience import build_human_database, fit_feature_dmp, fit_gmr, quality_summary, save_gmr
 from ertchd.feature import average_feature
 from ertchd.record import (
     write_demonstration_recordings,
@@ -155,7 +155,8 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
         ``feature.npz`` written by :func:`feature_stage`.
     out : Path
         Receives ``database.parquet``, ``gmr.npz``, ``generation.json`` (draws and
-        rejections) and the experiences recording.
+        rejections, and the database's joint-space quality: `quality_summary`) and the experiences
+        recording.
     n, seed : int
         Experiences wanted; the root seed (the draws use the ``experiences/draws`` stream).
 
@@ -170,7 +171,8 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
     db.save(out / "database.parquet")
     save_gmr(fit_gmr(db), out / "gmr.npz")
     (out / "generation.json").write_text(json.dumps({"summary": result.summary(), "draws": result.draws,
-                                                     "rejections": result.rejections}, indent=1))
+                                                     "rejections": result.rejections,
+                                                     "quality": quality_summary(db.paths)}, indent=1))
     write_experience_recordings(build_scene(task, 0), db.paths, out / "recordings",
                                 f"{_task(task)[1]}-{channel}")
     return result

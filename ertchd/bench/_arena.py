@@ -38,7 +38,7 @@ import polars as pl
 from ertchd._io import atomic_path, atomic_write_text
 from ertchd.tasks import CONDITIONS, TASK_NAMES
 
-from ._profiles import BENCHMARK_PLANNERS
+from ._profiles import PLANNERS
 from ._stats import _rank
 
 __all__ = [
@@ -132,7 +132,7 @@ def _cells(table: pl.DataFrame) -> list[tuple[str, str]]:
 
 def _planners(cell: pl.DataFrame) -> list[str]:
     names = cell["planner"].unique().to_list()
-    r = _rank(names, BENCHMARK_PLANNERS)
+    r = _rank(names, PLANNERS)
     return sorted(names, key=r.__getitem__)
 
 

@@ -17,7 +17,7 @@ from typing import Any
 from ertchd.bench._metrics import measures_from_result
 from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS, PLANNERS
 from ertchd.bench._specs import TrialSpec
-from ertchd.experience import ExperienceDatabase, fit_gmr, load_gmr
+from ertchd.experience import ExperienceDatabase, QueryExperiences, fit_gmr, load_gmr
 from ertchd.planners import ERTC, GMRRRT, OMPLPlanner, RRTConnect
 from ertchd.tasks import get_task, problem_set, task_from_scene
 from ertchd.world import PathAuditor, SceneSpec, World, planner_problem
@@ -167,6 +167,10 @@ class TrialExecutor:
         """The planner object called ``name`` for a task and condition."""
         if name == "ERTC-HD":
             return ERTC(self._human(task, condition), name=name, **self.context.ertc_settings())
+        if name == "ERTC-HD-query":
+            source = self._memo(("query", task, condition), lambda: QueryExperiences(
+                self._human(task, condition), self.context.task_def(task)))
+            return ERTC(source, name=name, **self.context.ertc_settings())
         if name == "ERTC-line":
             return ERTC(None, name=name, **self.context.ertc_settings())
         if name == "ERTC-RRTC":

@@ -9,7 +9,7 @@ import polars as pl
 
 from ertchd.tasks import TASK_NAMES
 
-from ._profiles import BENCHMARK_PLANNERS
+from ._profiles import PLANNERS
 
 __all__ = [
     "COND_LABEL",
@@ -93,8 +93,8 @@ def planner_order(summary_df: pl.DataFrame) -> list[str]:
     """Planners of ``summary_df``: the benchmark's in their order (the paper's, ERTC-line after
     ERTC-HD), then the others sorted."""
     names = summary_df["planner"].unique().to_list() if summary_df.height else []
-    known = [p for p in BENCHMARK_PLANNERS if p in names]
-    return known + sorted(n for n in names if n not in BENCHMARK_PLANNERS)
+    known = [p for p in PLANNERS if p in names]
+    return known + sorted(n for n in names if n not in PLANNERS)
 
 
 def task_order(summary_df: pl.DataFrame) -> list[str]:

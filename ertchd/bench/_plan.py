@@ -40,7 +40,7 @@ import numpy as np
 from ertchd._io import file_digest, replace_folder
 from ertchd.bench._execute import TrialContext
 from ertchd.bench._profiles import PLANNERS
-from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError, load_gmr
+from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError, QueryExperiences, load_gmr
 from ertchd.planners import (
     ERTC,
     GMRRRT,
@@ -66,7 +66,7 @@ from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
 
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
-DATABASE_SOURCE = {"ERTC-HD": "human", "ERTC-RRTC": "rrtc"}
+DATABASE_SOURCE = {"ERTC-HD": "human", "ERTC-HD-query": "human", "ERTC-RRTC": "rrtc"}
 """Experience source each database-driven planner needs (``ExperienceDatabase.sources``)."""
 
 
@@ -222,8 +222,9 @@ def _prepare_out(out: Path, force: bool) -> None:
 
 def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, Any]]:
     if path is None:
-        kind = {"ERTC-HD": "ERTC-HD's human-derived experience database (database.parquet "
-                           "from `ertchd experiences` or a run's experiences stage)",
+        human = ("ERTC-HD's human-derived experience database (database.parquet from `ertchd "
+                 "experiences` or a run's experiences stage)")
+        kind = {"ERTC-HD": human, "ERTC-HD-query": human,
                 "ERTC-RRTC": "ERTC-RRTC's RRT-Connect database (a run's rrtc-experiences stage)"}
         raise PlanQueryError(f"{planner} needs a database: give {kind[planner]}")
     p = Path(path)
@@ -250,14 +251,20 @@ def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, A
                 "metadata_scene": db.metadata.get("user_scene")}
 
 
-def _make_planner(name: str, database: Any, gmr: Any, task: str,
+def _make_planner(name: str, database: Any, gmr: Any, tdef: Any,
                   notes: list[str]) -> tuple[Any, dict[str, Any] | None]:
     if name not in PLANNERS:
         raise PlanQueryError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
+    task = tdef.name
     if name in DATABASE_SOURCE:
         if gmr is not None:
             notes.append(f"{name} does not use a GMR model; --gmr ignored")
         db, info = _load_database(database, name, task)
+        if name == "ERTC-HD-query":
+            try:
+                db = QueryExperiences(db, tdef)
+            except ValueError as exc:
+                raise PlanQueryError(f"database {database}: {exc}") from None
         return ERTC(db, name=name, **TrialContext().ertc_settings()), info
     if name == "ERTC-line":
         if database is not None:
@@ -509,7 +516,7 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     notes: list[str] = []
     out = Path(out)
     tdef = resolve_scene(scene)
-    planner_obj, source = _make_planner(str(planner), database, gmr, tdef.name, notes)
+    planner_obj, source = _make_planner(str(planner), database, gmr, tdef, notes)
     target, limit = _check_settings(tdef, target, time_limit, seed)
     cap = _check_cap(planner_obj, max_iterations)
     _prepare_out(out, force)

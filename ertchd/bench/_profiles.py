@@ -70,6 +70,7 @@ __all__ = [
     "ABLATION_PLANNERS",
     "BENCHMARK_PLANNERS",
     "CONDITION2_PROBLEMS",
+    "EXTENSION_PLANNERS",
     "PAPER_PLANNERS",
     "PAPER_TIME_LIMITS",
     "PROFILES",
@@ -89,8 +90,11 @@ PAPER_PLANNERS: tuple[str, ...] = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Conne
 ABLATION_PLANNERS: tuple[str, ...] = ("ERTC-line",)
 #: What every built-in profile runs: the paper's planners with the ablation beside ERTC-HD.
 BENCHMARK_PLANNERS: tuple[str, ...] = (PAPER_PLANNERS[0], *ABLATION_PLANNERS, *PAPER_PLANNERS[1:])
+#: Beyond the paper, each its own row: ERTC-HD with the DMPs rolled out for each query
+#: (``ertchd.experience.QueryExperiences``).
+EXTENSION_PLANNERS: tuple[str, ...] = ("ERTC-HD-query",)
 #: Planner names the trial executor (``_execute.TrialExecutor``) knows.
-PLANNERS: tuple[str, ...] = (*BENCHMARK_PLANNERS, "OMPL-BKPIECE1")
+PLANNERS: tuple[str, ...] = (*BENCHMARK_PLANNERS, *EXTENSION_PLANNERS, "OMPL-BKPIECE1")
 #: Time limit per task in seconds (paper §IV-B): each task's ``TaskDef.time_limit``.
 PAPER_TIME_LIMITS: dict[str, float] = {t: d.time_limit for t, d in TASKS.items()}
 #: Number of condition-2 problems per task (one per object / slot / hook): ``TaskDef.n_targets``.

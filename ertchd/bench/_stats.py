@@ -29,7 +29,7 @@ from scipy import stats as _st
 
 from ertchd.tasks import CONDITIONS, TASK_NAMES
 
-from ._profiles import BENCHMARK_PLANNERS
+from ._profiles import PLANNERS
 
 __all__ = [
     "GROUP",
@@ -72,7 +72,7 @@ def order_frame(df: pl.DataFrame, planners: Sequence[str] | None = None) -> pl.D
         return df
     by = []
     for col, canon in (("task", TASK_NAMES), ("condition", CONDITIONS),
-                       ("planner", planners or BENCHMARK_PLANNERS)):
+                       ("planner", planners or PLANNERS)):
         if col in df.columns:
             r = _rank(df[col].unique().to_list(), canon)
             by.append(pl.col(col).replace_strict(r, return_dtype=pl.Int64))

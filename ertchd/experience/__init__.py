@@ -31,6 +31,8 @@ from ertchd.experience._generate import (
     generate_experiences,
     pose_from_feature_in_frame,
 )
+from ertchd.experience._quality import experience_quality, quality_summary
+from ertchd.experience._query import QueryExperiences
 
 __all__ = [
     "DEFAULT_GOAL_SPREAD",
@@ -40,8 +42,10 @@ __all__ = [
     "ExperienceDatabase",
     "ExperienceDatabaseError",
     "ExperienceGenerationError",
+    "QueryExperiences",
     "build_human_database",
     "build_rrtc_database",
+    "experience_quality",
     "fit_feature_dmp",
     "fit_gmr",
     "generate_experiences",
@@ -49,6 +53,7 @@ __all__ = [
     "load_gmr",
     "path_cost",
     "pose_from_feature_in_frame",
+    "quality_summary",
     "resample_path",
     "save_gmr",
     "select_branches",

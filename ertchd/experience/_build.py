@@ -113,6 +113,8 @@ def build_human_database(task: str | TaskDef, channel: str, feature: np.ndarray,
         "seed_stream": "experiences/draws", "ik_family": family,
         "start_mean": start_mean.tolist(), "goal_mean": goal_mean.tolist(),
         "start_spread": list(start_spread), "goal_spread": list(goal_spread),
+        # the averaged feature the DMPs fit: ERTC-HD-query rolls them out per query
+        "feature": np.asarray(feature, dtype=float).tolist(),
         **_scene_metadata(tdef)})
     return db, result
 

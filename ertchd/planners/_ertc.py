@@ -262,7 +262,10 @@ class ERTC(Planner):
        term wins (see `select_experience`).  With ``database=None`` the experience is the
        straight joint-space line from start to goal in `LINE_WAYPOINTS` points
        (`line_experience`), OMPL ``ERTConnect``'s default when it is given no experience:
-       the same planner without a learned prior (the benchmark's ``ERTC-line``).
+       the same planner without a learned prior (the benchmark's ``ERTC-line``).  A database
+       with ``experience_for(start, goal)`` (an experience made for this query, e.g.
+       ``ertchd.experience.QueryExperiences``) is asked first, inside the timed solve; its
+       stored experiences are selected as above when it returns None.
     2. **Initial mapping.** ``e'[k] = e[k] + b + (k / (N-1)) l`` with ``b = s - e[0]``,
        ``l = g - (e[N-1] + b)`` (see `map_experience`), clipped to the joint limits as OMPL's
        ``enforceBounds`` does. If every consecutive pair passes ``check_motion``, ``e'`` is
@@ -318,8 +321,8 @@ class ERTC(Planner):
     -----
     ``PlanResult.info`` holds ``experience_index`` (-1 for the straight line), ``experience_reversed``,
     ``selection_cost``, ``mapped_returned``, ``mapped_experience`` (N, n), ``min_inc``,
-    ``max_inc`` and ``solved_by`` (``"mapping"``, ``"start_tree"``, ``"goal_tree"`` or
-    ``"connect"``).
+    ``max_inc``, ``solved_by`` (``"mapping"``, ``"start_tree"``, ``"goal_tree"`` or
+    ``"connect"``) and ``experience_source`` (``"database"``, ``"query"`` or ``"line"``).
     """
 
     def __init__(
@@ -352,16 +355,26 @@ class ERTC(Planner):
 
     def _solve(self, problem: Problem, checker: CountingChecker, rng: np.random.Generator,
                deadline: float, max_iterations: float = math.inf) -> Outcome:
+        source = "line"
         if self.database is None:
             raw, selection = line_experience(problem.start, problem.goal), (-1, False, 0.0)
         else:
             db = _database_arrays(self.database, problem.space.dim)
             if isinstance(db, str):
                 return Outcome(PlanStatus.INVALID_INPUT, message=db)
-            paths, starts, goals = db
-            selection = select_experience(starts, goals, problem.start, problem.goal)
-            raw = paths[selection[0]][::-1] if selection[1] else paths[selection[0]]
+            try:
+                raw = self._query_experience(problem, db[0].shape[1])
+            except ValueError as exc:
+                return Outcome(PlanStatus.INVALID_INPUT, message=str(exc))
+            if raw is not None:
+                source, selection = "query", (-1, False, 0.0)
+            else:
+                paths, starts, goals = db
+                source = "database"
+                selection = select_experience(starts, goals, problem.start, problem.goal)
+                raw = paths[selection[0]][::-1] if selection[1] else paths[selection[0]]
         exp, info = self._mapped_experience(problem, raw, selection)
+        info["experience_source"] = source
         # --- 2. the mapped experience as is
         mapped_ok = self._check_mapped(exp, info["max_inc"], checker, deadline)
         if mapped_ok is None:
@@ -374,6 +387,21 @@ class ERTC(Planner):
                            message="mapped experience is valid", info=info)
         # --- 3.-5. two experience trees
         return self._grow_trees(problem, exp, info, checker, rng, deadline, max_iterations)
+
+    def _query_experience(self, problem: Problem, n_points: int) -> NDArray[np.float64] | None:
+        """Step 1 for a database with ``experience_for(start, goal)``: its experience for this
+        query (N, n), or None (then the nearest stored one); a malformed one is refused."""
+        make = getattr(self.database, "experience_for", None)
+        if make is None:
+            return None
+        raw = make(problem.start, problem.goal)
+        if raw is None:
+            return None
+        raw = np.asarray(raw, dtype=float)
+        if raw.shape != (n_points, problem.space.dim) or not np.all(np.isfinite(raw)):
+            raise ValueError(f"experience_for returned shape {raw.shape} (or NaN); expected a finite "
+                             f"({n_points}, {problem.space.dim}) path")
+        return raw
 
     def _mapped_experience(self, problem: Problem, raw: NDArray[np.float64],
                            selection: tuple[int, bool, float]

@@ -112,10 +112,16 @@ def _joint_plot() -> rrb.TimeSeriesView:
 
 def experiences_blueprint() -> rrb.Blueprint:
     """The scene with the experience database as faint TCP curves, the robot moving along the
-    selected experience (red, timeline ``waypoint``, playing), and its joint angles."""
+    selected experience (red, timeline ``waypoint``, playing), its joint angles, and every
+    experience's joint-space quality (length against the straight line, wrist counter-rotation,
+    min |q5|) over the timeline ``experience``."""
+    whole = rrb.VisibleTimeRange("experience", start=rrb.TimeRangeBoundary.infinite(),
+                                 end=rrb.TimeRangeBoundary.infinite())
+    quality = rrb.TimeSeriesView(origin="quality", name="Experience quality (rad) per experience",
+                                 time_ranges=whole)
     return rrb.Blueprint(
-        rrb.Horizontal(_world_view("Experiences (faint) and the one the robot follows (red)"), _joint_plot(),
-                       column_shares=[2, 1]),
+        rrb.Horizontal(_world_view("Experiences (faint) and the one the robot follows (red)"),
+                       rrb.Vertical(_joint_plot(), quality), column_shares=[2, 1]),
         _robot_time_panel(),
     )
 

@@ -15,10 +15,12 @@ import numpy as np
 import polars as pl
 
 from ertchd.demo import demo_arrays, load_demo, open_video
+from ertchd.experience import experience_quality
 from ertchd.record._blueprints import blueprint_for
 from ertchd.record._mcap import McapRecorder
 from ertchd.record._rerun import (
     log_dmp_rollouts,
+    log_experience_quality,
     log_feature,
     log_statistics,
     log_tracks_3d,
@@ -119,7 +121,9 @@ def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Pat
 
     Rerun: the scene, every experience's TCP trace as a faint curve, the followed one thick
     red, the Elfin 5 animated along it on the timeline ``waypoint`` (with its TCP marker and
-    joint angles). ``show_path`` picks that experience; default: the most typical one
+    joint angles), and each experience's joint-space quality over the timeline ``experience``
+    (:func:`~ertchd.record._rerun.log_experience_quality`). ``show_path`` picks that
+    experience; default: the most typical one
     (:func:`~ertchd.record._rerun_world.typical_experience`, the medoid of the TCP traces).
     MCAP: the scene and every experience's joint path.
     """
@@ -136,6 +140,7 @@ def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Pat
         log_scene(rec, scene_spec)
         log_experiences(rec, traces, selected=shown)
         log_robot_path(rec, scene_spec, paths[shown])
+        log_experience_quality(rec, experience_quality(paths))
         mc.log_scene(scene_spec)
         for i, p in enumerate(paths):
             mc.log_joint_path(f"/experience/{i}/path", p, encoding="json")

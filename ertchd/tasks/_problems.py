@@ -43,6 +43,8 @@ BENCHMARK_STREAM = "problems/benchmark"
 """Seed stream of the benchmark's condition-1 problems (:mod:`ertchd._seeds`)."""
 RRTC_TRAINING_STREAM = "problems/rrtc-training"
 """Seed stream of ERTC-RRTC's training problems: the same distribution, other draws."""
+VALIDATION_STREAM = "problems/validation"
+"""Seed stream of fresh problems for checks outside the benchmark (the same distribution)."""
 
 
 class UnreachableError(ValueError):

@@ -1,0 +1,136 @@
+"""Does the human prior help?  ERTC-HD beside the same ERTC without experience (issue 22).
+
+On fresh condition-1 problems from the ``problems/validation`` seed stream (never the
+benchmark's draws), each task's human database (``--db task=PATH``, or a run folder's
+``RUN/experiences/<task>-<channel>/database.parquet`` with ``--run``) is given to:
+
+* ``ERTC-HD`` — the paper's: the nearest database experience, mapped;
+* ``ERTC-HD-query`` — the DMPs rolled out for the query's own start and goal (beyond the paper);
+* ``ERTC-line`` — no experience: OMPL ERTConnect's straight joint-space line (the ablation).
+
+It prints, per task, each database's joint-space quality (`ertchd.experience.quality_summary`)
+and, per planner, successes out of n (every returned path re-checked densely by the
+auditor), the mean time over successes and over all runs (failures at the limit), and the
+mapped experience's valid prefix from the start.  ``--max-iterations K`` caps the growth steps
+instead of relying on the clock alone: the same search on any machine (the time limit still
+applies).  Wall-time figures need a quiet machine; note the load average printed at the end.
+
+    python benchmarks/prior_ablation.py --run runs/quick-... --channel rgb --problems 10
+    python benchmarks/prior_ablation.py --db shelf_pick=db.parquet --problems 10 --max-iterations 3000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ertchd.experience import ExperienceDatabase, QueryExperiences, quality_summary
+from ertchd.planners import ERTC
+from ertchd.tasks import VALIDATION_STREAM, get_task, problem_set
+from ertchd.world import PathAuditor, World, planner_problem
+
+PLANNERS = ("ERTC-HD", "ERTC-HD-query", "ERTC-line")
+
+
+def _planner(name: str, db: ExperienceDatabase, task: str) -> ERTC:
+    if name == "ERTC-HD":
+        return ERTC(db, name=name)
+    if name == "ERTC-HD-query":
+        return ERTC(QueryExperiences(db, task), name=name)
+    return ERTC(None, name=name)
+
+
+def _valid_prefix(world: World, mapped: np.ndarray) -> int:
+    """Waypoints of the mapped experience valid from the start before the first invalid motion."""
+    return int(world.valid_prefix(np.ascontiguousarray(mapped)))
+
+
+def run(dbs: dict[str, Path], n: int, seed: int, max_iterations: int | None,
+        time_limit: float | None, planners: tuple[str, ...]) -> dict:
+    out: dict = {}
+    for task, path in dbs.items():
+        db = ExperienceDatabase.load(path)
+        limit = time_limit or get_task(task).time_limit
+        probs = problem_set(task, "condition1", seed=seed, n=n, stream=VALIDATION_STREAM).problems
+        q = quality_summary(db.paths)
+        print(f"\n## {task}: {path} — {n} problems from {VALIDATION_STREAM!r} (seed {seed}), "
+              f"limit {limit:g} s" + (f", cap {max_iterations} iterations" if max_iterations else ""))
+        print(f"database: median length {q['median_length']:.2f} rad vs straight "
+              f"{q['median_straight']:.2f} (ratio {q['median_length_ratio']:.2f}, p90 "
+              f"{q['length_ratio_p90']:.2f}); travel q1..q6 {q['median_travel']}; "
+              f"min |q5| {q['median_min_abs_q5']:.3f}; wrist counter-rotation "
+              f"{q['median_counter_rotation']:.2f} rad; first {q['head_steps']} steps "
+              f"{q['median_head_step']:.2f} rad")
+        rows = {}
+        for name in planners:
+            planner = _planner(name, db, task)
+            times, ok_t, solved, prefix, sources, costs = [], [], 0, [], [], []
+            for i, p in enumerate(probs):
+                with World(p.scene) as world, PathAuditor(p.scene) as auditor:
+                    kw = {"max_iterations": max_iterations} if max_iterations else {}
+                    res = planner.solve(planner_problem(p, world, auditor), limit, seed=1000 + i, **kw)
+                    ok = bool(res.solved and res.path_valid)
+                    solved += ok
+                    times.append(res.planning_time if ok else limit)
+                    if ok:
+                        ok_t.append(res.planning_time)
+                    if "mapped_experience" in res.info:
+                        prefix.append(_valid_prefix(world, res.info["mapped_experience"]))
+                    sources.append(res.info.get("experience_source"))
+                    costs.append(res.info.get("selection_cost"))
+            t = np.array(times)
+            rows[name] = {"solved": solved, "n": len(probs), "mean_time_all": float(t.mean()),
+                          "mean_time_success": float(np.mean(ok_t)) if ok_t else None,
+                          "median_valid_prefix": float(np.median(prefix)) if prefix else None,
+                          "query_experiences": sum(s == "query" for s in sources),
+                          "median_selection_cost": float(np.median([c for c in costs if c is not None]))
+                          if name == "ERTC-HD" else None}
+            r = rows[name]
+            mts = "–" if r["mean_time_success"] is None else f"{r['mean_time_success']:.2f} s"
+            extra = (f", {r['query_experiences']}/{len(probs)} query experiences"
+                     if name == "ERTC-HD-query" else "")
+            extra += (f", median selection cost {r['median_selection_cost']:.2f} rad"
+                      if r["median_selection_cost"] is not None else "")
+            print(f"  {name:14s} {solved:3d}/{len(probs)}  mean time over successes {mts:>8s}, "
+                  f"over all {r['mean_time_all']:.2f} s; mapped experience valid for "
+                  f"{r['median_valid_prefix']} waypoints from the start (median){extra}")
+        out[task] = {"quality": q, "planners": rows}
+    print(f"\nload average {os.getloadavg()[0]:.2f} / {os.getloadavg()[1]:.2f} (1 / 5 min), "
+          f"{os.cpu_count()} cores")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--run", type=Path, help="a run folder: its experiences/<task>-<channel> databases")
+    ap.add_argument("--channel", default="rgb", help="the run's channel (condition 1: rgb)")
+    ap.add_argument("--db", action="append", default=[], help="task=PATH of a database (repeatable)")
+    ap.add_argument("--tasks", default="shelf_pick,box_place,hook_hang")
+    ap.add_argument("--problems", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--max-iterations", type=int, default=None)
+    ap.add_argument("--time-limit", type=float, default=None, help="default: each task's (60 / 20 / 60 s)")
+    ap.add_argument("--planners", default=",".join(PLANNERS))
+    ap.add_argument("--json", type=Path, help="also write the figures here")
+    a = ap.parse_args()
+    dbs = dict(item.split("=", 1) for item in a.db)
+    if a.run:
+        for task in a.tasks.split(","):
+            dbs.setdefault(task, str(a.run / "experiences" / f"{task}-{a.channel}" / "database.parquet"))
+    if not dbs:
+        ap.error("give --run RUN or --db task=PATH")
+    t0 = time.perf_counter()
+    res = run({t: Path(p) for t, p in dbs.items()}, a.problems, a.seed, a.max_iterations, a.time_limit,
+              tuple(a.planners.split(",")))
+    print(f"took {time.perf_counter() - t0:.0f} s")
+    if a.json:
+        a.json.write_text(json.dumps(res, indent=1))
+
+
+if __name__ == "__main__":
+    main()
