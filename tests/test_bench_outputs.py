@@ -31,9 +31,10 @@ from ertchd.bench import (
 from ertchd.bench._arena import STATUS_TO_OMPL
 
 # ERTC-line last: each planner's index seeds its draws, so the others keep theirs
-PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect", "ERTC-line")
-RATE = {"ERTC-HD": 0.95, "ERTC-line": 0.6, "ERTC-RRTC": 0.8, "GMR-RRT": 0.5, "RRT-Connect": 0.2,
-        "OMPL-RRTConnect": 0.2}
+PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect", "ERTC-line",
+            "ERTC-HD-query")
+RATE = {"ERTC-HD": 0.95, "ERTC-line": 0.6, "ERTC-HD-query": 0.9, "ERTC-RRTC": 0.8, "GMR-RRT": 0.5,
+        "RRT-Connect": 0.2, "OMPL-RRTConnect": 0.2}
 
 
 def _measure(spec: TrialSpec) -> dict:
@@ -236,7 +237,7 @@ def test_arena_db_schema_and_counts(table, tmp_path):
             "bestPlannerConfigsPerExperiment",
         } <= names
         assert conn.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 6
-        assert conn.execute("SELECT COUNT(*) FROM plannerConfigs").fetchone()[0] == 6
+        assert conn.execute("SELECT COUNT(*) FROM plannerConfigs").fetchone()[0] == 7
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == table.height
         assert conn.execute("SELECT COUNT(*) FROM progress").fetchone()[0] == 0
         assert conn.execute("SELECT COUNT(*) FROM enums WHERE name = 'status'").fetchone()[0] == len(
@@ -268,7 +269,7 @@ def test_arena_db_schema_and_counts(table, tmp_path):
         prof = get_profile("quick")
         runs = prof.n_problems("hook_hang", "condition1") * prof.repeats
         assert row == (prof.time_limit("hook_hang"), runs, "0", "hook_hang", "condition1")
-        assert conn.execute("SELECT COUNT(*) FROM bestPlannerConfigsPerExperiment").fetchone()[0] == 36
+        assert conn.execute("SELECT COUNT(*) FROM bestPlannerConfigsPerExperiment").fetchone()[0] == 42
     write_arena_db(tmp_path / "arena.db", table.head(5))  # replaced, not appended
     with sqlite3.connect(tmp_path / "arena.db") as conn:
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 5
@@ -378,9 +379,15 @@ def test_write_report_writes_everything(table, tmp_path):
     ):
         assert (tmp_path / name).stat().st_size > 0
     assert len(paths["logs"]) == 6 and all(p.exists() for p in paths["logs"])
-    assert pl.read_parquet(tmp_path / "summary.parquet").height == 36  # 6 cells x 6 planners
+    assert pl.read_parquet(tmp_path / "summary.parquet").height == 42  # 6 cells x 7 planners
     assert pl.read_parquet(tmp_path / "trials.parquet").height == table.height
-    assert "quick" in (tmp_path / "report.md").read_text()
+    md = (tmp_path / "report.md").read_text()
+    assert "quick" in md
+    # the extension is judged against the same ablation as ERTC-HD, in the report and the CSV
+    assert "### ERTC-HD vs ERTC-line" in md and "### ERTC-HD-query vs ERTC-line" in md
+    sig = pl.read_csv(tmp_path / "significance.csv")
+    assert sig.filter(pl.col("ours") == "ERTC-HD-query")["baseline"].unique().to_list() == ["ERTC-line"]
+    assert sig.filter(pl.col("ours") == "ERTC-HD").height == 6 * 6  # 6 cells x the other planners
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
 
 
@@ -417,7 +424,7 @@ def test_prior_verdict_compares_ertc_hd_with_ertc_line(ok_hd, ok_line, t_hd, t_l
     assert v["verdict"] == verdict
     assert f"ERTC-HD solved {ok_hd}/10" in v["sentence"] and f"ERTC-line {ok_line}/10" in v["sentence"]
     md = markdown_report(summary(table), time_reduction(summary(table)), significance(table))
-    assert "## Did the human prior help? (ERTC-HD vs ERTC-line)" in md and v["sentence"] in md
+    assert "## Did the human prior help?" in md and "### ERTC-HD vs ERTC-line" in md and v["sentence"] in md
 
 
 def test_prior_verdict_says_when_the_ablation_did_not_run(table):

@@ -28,8 +28,8 @@ def test_paper_profile_is_the_papers_protocol():
     assert p.repeats == 20
     assert [p.time_limit(t) for t in p.tasks] == [60.0, 20.0, 60.0]
     counts = {(t, "condition2"): n for t, n in zip(p.tasks, (6, 8, 7), strict=True)}
-    # 6 planners x 20 repeats x (100 + 6 | 8 | 7 problems) x limit
-    assert worst_case_seconds(p, counts) == pytest.approx(6 * 20 * (106 * 60 + 108 * 20 + 107 * 60))
+    # 7 planners x 20 repeats x (100 + 6 | 8 | 7 problems) x limit
+    assert worst_case_seconds(p, counts) == pytest.approx(7 * 20 * (106 * 60 + 108 * 20 + 107 * 60))
 
 
 def test_quick_fits_ten_minutes_on_two_cores_even_if_everything_times_out():
@@ -50,10 +50,10 @@ def test_standard_profile_budget_as_documented():
     assert [s.n_problems(t, "condition1") for t in s.tasks] == [5, 10, 5]
     assert all(s.n_problems(t, "condition2") is None for t in s.tasks)  # all 6 / 8 / 7
     assert s.repeats == 1
-    # the docstring's arithmetic: 6 planners x (11 x 60 + 18 x 20 + 12 x 60) s, halved on 2 workers
-    assert worst_case_seconds(s) == 6 * (11 * 60 + 18 * 20 + 12 * 60) == 10440
-    assert worst_case_seconds(s, workers=2) == 5220.0
-    assert "5220 s = 87 min" in (profiles_module.__doc__ or "")
+    # the docstring's arithmetic: 7 planners x (11 x 60 + 18 x 20 + 12 x 60) s, halved on 2 workers
+    assert worst_case_seconds(s) == 7 * (11 * 60 + 18 * 20 + 12 * 60) == 12180
+    assert worst_case_seconds(s, workers=2) == 6090.0
+    assert "6090 s = 101.5 min" in (profiles_module.__doc__ or "")
     # every cell has at least the report's evidence threshold of runs
     sizes = {"condition1": None, "condition2": CONDITION2_PROBLEMS}
     for t in s.tasks:

@@ -24,7 +24,7 @@ from ._paper import ALPHA
 __all__ = ["ABLATION_OF", "prior_verdicts"]
 
 #: Each learned-prior planner and the same planner without its prior.
-ABLATION_OF: dict[str, str] = {"ERTC-HD": "ERTC-line"}
+ABLATION_OF: dict[str, str] = {"ERTC-HD": "ERTC-line", "ERTC-HD-query": "ERTC-line"}
 
 
 def _verdict(me: dict[str, Any], base: dict[str, Any], test: dict[str, Any] | None) -> tuple[str, str]:

@@ -61,12 +61,14 @@ def markdown_report(
         is listed as is.
     """
     meta = dict(meta or {})
+    all_sig = significance_df
+    significance_df = _main_tests(significance_df)
     diff = where_we_differ(summary_df, reductions, significance_df, paper_numbers, meta)
     return "\n".join(
         ["# ERTC-HD benchmark report", ""]
         + _run_section(summary_df, paper_numbers, meta)
         + _results_section(summary_df)
-        + _ablation_section(summary_df, significance_df)
+        + _ablation_section(summary_df, all_sig)
         + _paper_section(summary_df, reductions, paper_numbers)
         + _significance_section(significance_df)
         + _differences_section(diff)
@@ -295,21 +297,40 @@ def _paper_rows_overall(
     return rows
 
 
+def _main_tests(significance_df: pl.DataFrame) -> pl.DataFrame:
+    """The tests of the report's own planner (the first block of `write_report`'s
+    significance table, ERTC-HD's); the extensions' tests against ERTC-line follow it."""
+    if "ours" not in significance_df.columns or significance_df.height == 0:
+        return significance_df
+    return significance_df.filter(pl.col("ours") == significance_df["ours"][0])
+
+
 def _ablation_section(summary_df: pl.DataFrame, significance_df: pl.DataFrame) -> list[str]:
-    """One sentence per task and condition: did the human prior help (ERTC-HD vs ERTC-line)?"""
-    verdicts = prior_verdicts(summary_df, significance_df)
-    if not verdicts:
+    """One sentence per task and condition: did the human prior help (ERTC-HD vs ERTC-line,
+    and ERTC-HD-query vs ERTC-line when it ran)?"""
+    lines: list[str] = []
+    ran = set(summary_df["planner"].to_list()) if summary_df.height else set()
+    for ours, base in ABLATION_OF.items():
+        if ours not in ran and ours != "ERTC-HD":
+            continue
+        sig = significance_df
+        if "ours" in sig.columns and sig.height:
+            sig = sig.filter(pl.col("ours") == ours)
+        verdicts = prior_verdicts(summary_df, sig, ours=ours)
+        if verdicts:
+            lines += [f"### {ours} vs {base}", ""] + _bullets([v["sentence"] for v in verdicts])
+    if not lines:
         return []
     return [
-        f"## Did the human prior help? (ERTC-HD vs {ABLATION_OF['ERTC-HD']})",
+        "## Did the human prior help?",
         "",
-        f"{ABLATION_OF['ERTC-HD']} is the same ERTC (radius, micro-experience lengths, checker, "
-        "problems and seeds) given no experience: OMPL ERTConnect's default, the straight "
-        "joint-space line from start to goal.  The difference is the human-derived database's "
-        "effect.  Tests: Fisher's exact test on successes, then Mann–Whitney U on the time over "
-        f"all runs (failures at the limit), at alpha = {ALPHA}.",
+        "ERTC-line is the same ERTC (radius, micro-experience lengths, checker, problems and "
+        "seeds) given no experience: OMPL ERTConnect's default, the straight joint-space line "
+        "from start to goal.  The difference is the human-derived experiences' effect.  "
+        f"Tests: Fisher's exact test on successes, then Mann–Whitney U on the time over all runs "
+        f"(failures at the limit), at alpha = {ALPHA}.",
         "",
-    ] + _bullets([v["sentence"] for v in verdicts])
+    ] + lines
 
 
 def _significance_section(significance_df: pl.DataFrame) -> list[str]:

@@ -5,24 +5,26 @@ Four built-in profiles live in `PROFILES`:
 ``paper``
     The paper's protocol (§IV-B, methods.md §1): condition 1 = 100 problems per task,
     condition 2 = all problems (6 / 8 / 7), 20 runs per problem, time limits 60 / 20 / 60 s,
-    the paper's four planners plus OMPL's RRT-Connect as a peer check of ours, and ERTC-line,
-    ERTC without experience (the ablation: does the human prior help?).
+    the paper's four planners plus OMPL's RRT-Connect as a peer check of ours, ERTC-line,
+    ERTC without experience (the ablation: does the human prior help?), and ERTC-HD-query
+    (ERTC-HD with the DMPs rolled out for each query; beyond the paper).
 ``standard``
     Numbers worth reading on 2 cores in about an hour: the paper's time limits (60 / 20 / 60 s)
-    and all six planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
+    and all seven planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
     1 run each, so every cell has at least 5 runs (the report's evidence threshold,
     ``MIN_RUNS`` in `ertchd.bench._paper`).  Budget, 2 workers:
 
     * worst case (`worst_case_seconds`, every trial at its limit):
-      ``6 planners x (11 x 60 + 18 x 20 + 12 x 60) s = 6 x 1740 s = 10440`` planner-seconds,
-      5220 s = 87 min on 2 workers.
+      ``7 planners x (11 x 60 + 18 x 20 + 12 x 60) s = 7 x 1740 s = 12180`` planner-seconds,
+      6090 s = 101.5 min on 2 workers.
     * expected: RRT-Connect and OMPL-RRTConnect almost always time out on the shelf and the
       hooks (OMPL: 3 % of nominal runs at 60 s, ``benchmarks/scene_difficulty.py``), and so do
       ERTC-RRTC and GMR-RRT in most cells (the quick profile's table in README.md).  Per
       problem, the paper's five planners together, failures at the limit: shelf ~ 15 + 55 + 45
       + 58 + 58 = 230 s, box ~ 1 + 1 + 20 + 3 + 5 = 30 s, hook ~ 30 + 58 + 60 + 59 + 59 = 265 s,
-      and ERTC-line ~ 5 / 0.1 / 8 s (issue 22's fresh problems), so
-      ``11 x 235 + 18 x 30 + 12 x 273 = 6400`` planner-seconds, ~53 min on 2 workers.
+      and ERTC-line and ERTC-HD-query ~ 5 + 40 / 0.1 + 0.1 / 8 + 20 s (issue 22's fresh
+      problems), so ``11 x 275 + 18 x 30 + 12 x 293 = 7080`` planner-seconds, ~59 min on 2
+      workers.
     * before the trials, one process: 2 demonstrations per target and channel
       (42 RGB demonstrations of 2.5-5 s at 60 fps, rendered at ~40 frames/s: ~5 min),
       100 human-derived experiences per database (~2 s each), the ERTC-RRTC database (below,
@@ -40,8 +42,8 @@ Four built-in profiles live in `PROFILES`:
     The whole pipeline within about 10 min on 2 cores: one demonstration per target and
     channel (6 / 8 / 7 per task), 100 human-derived experiences, up to 10 RRT-Connect
     experiences within 30 s per task (a bound; the hooks seldom get one), then 2 problems per
-    task and condition, 1 repeat, time limits 10 / 5 / 10 s, all six planners: 72 trials, at most
-    ``12 x (10 + 5 + 10) x 2 = 600`` planner-seconds = 5 min on 2 workers (see
+    task and condition, 1 repeat, time limits 10 / 5 / 10 s, all seven planners: 84 trials, at
+    most ``14 x (10 + 5 + 10) x 2 = 700`` planner-seconds = 5.8 min on 2 workers (see
     `worst_case_seconds`) if every trial timed out.
 ``tiny``
     For tests and smoke runs: 1 problem, 1 repeat, 2 s per trial.
@@ -49,7 +51,7 @@ Four built-in profiles live in `PROFILES`:
 Every number is a field: ``dataclasses.replace(PROFILES["quick"], repeats=3)`` or a JSON/TOML file
 (`load_profile`) tunes a profile without code changes.  ERTC's settings (tubular radius,
 micro-experience length fractions) are fields too and reach the ERTC planners (ERTC-HD,
-ERTC-line and ERTC-RRTC) through the trial executor; the default radius is the authors' 10
+ERTC-HD-query, ERTC-line and ERTC-RRTC) through the trial executor; the default radius is the authors' 10
 (OMPL's is 5).
 """
 
@@ -88,13 +90,15 @@ PAPER_PLANNERS: tuple[str, ...] = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Conne
 #: The same ERTC without a learned prior (OMPL ERTConnect's no-experience default, the
 #: straight joint-space line): the ablation that says whether the human prior helps.
 ABLATION_PLANNERS: tuple[str, ...] = ("ERTC-line",)
-#: What every built-in profile runs: the paper's planners with the ablation beside ERTC-HD.
-BENCHMARK_PLANNERS: tuple[str, ...] = (PAPER_PLANNERS[0], *ABLATION_PLANNERS, *PAPER_PLANNERS[1:])
 #: Beyond the paper, each its own row: ERTC-HD with the DMPs rolled out for each query
 #: (``ertchd.experience.QueryExperiences``).
 EXTENSION_PLANNERS: tuple[str, ...] = ("ERTC-HD-query",)
+#: What every built-in profile runs: the paper's planners, with the ablation and the extension
+#: beside ERTC-HD.
+BENCHMARK_PLANNERS: tuple[str, ...] = (PAPER_PLANNERS[0], *EXTENSION_PLANNERS, *ABLATION_PLANNERS,
+                                       *PAPER_PLANNERS[1:])
 #: Planner names the trial executor (``_execute.TrialExecutor``) knows.
-PLANNERS: tuple[str, ...] = (*BENCHMARK_PLANNERS, *EXTENSION_PLANNERS, "OMPL-BKPIECE1")
+PLANNERS: tuple[str, ...] = (*BENCHMARK_PLANNERS, "OMPL-BKPIECE1")
 #: Time limit per task in seconds (paper §IV-B): each task's ``TaskDef.time_limit``.
 PAPER_TIME_LIMITS: dict[str, float] = {t: d.time_limit for t, d in TASKS.items()}
 #: Number of condition-2 problems per task (one per object / slot / hook): ``TaskDef.n_targets``.

@@ -20,6 +20,7 @@ import polars as pl
 
 from ertchd._io import atomic_path, atomic_write_text
 
+from ._ablation import ABLATION_OF
 from ._arena import write_arena_db, write_logs
 from ._figure import fig8
 from ._markdown import markdown_report
@@ -102,6 +103,11 @@ def write_report(
     summ = summary(table, n_boot=n_boot, seed=seed)
     red = time_reduction(summ, ours=ours)
     sig = significance(table, ours=ours)
+    # the extensions against the same ablation (the report's "Did the human prior help?")
+    for other, base in ABLATION_OF.items():
+        planners = set(table["planner"].unique().to_list()) if table.height else set()
+        if other != ours and {other, base} <= planners:
+            sig = pl.concat([sig, significance(table, ours=other, baseline=base)])
     paths: dict[str, Path | list[Path]] = {}
     for name, df in (("trials.parquet", table), ("summary.parquet", summ)):
         with atomic_path(out / name) as tmp:

@@ -322,8 +322,8 @@ def significance(
     -------
     polars.DataFrame
         task, condition, baseline, n_ours, n_baseline, success_ours, success_baseline,
-        mwu_u (U of ``ours``), mwu_p, fisher_odds_ratio, fisher_p. Tests with an empty side are
-        null; identical samples give p = 1.
+        mwu_u (U of ``ours``), mwu_p, fisher_odds_ratio, fisher_p, ours. Tests with an empty
+        side are null; identical samples give p = 1.
     """
     df = with_outcomes(table)
     if baseline is None:
@@ -378,4 +378,5 @@ def significance(
         "fisher_p": pl.Float64,
     }
     out = pl.from_dicts(rows, schema=schema) if rows else pl.DataFrame(schema=schema)
-    return order_frame(out.rename({"baseline": "planner"})).rename({"planner": "baseline"})
+    out = order_frame(out.rename({"baseline": "planner"})).rename({"planner": "baseline"})
+    return out.with_columns(pl.lit(ours, dtype=pl.String).alias("ours"))

@@ -8,8 +8,8 @@ turned by radians one way for one draw and the other way for another: the mapped
 then carries a wrist swing this query does not need.  ERTC-HD-query generates the experience
 the paper's §III-D.4 would generate if it had drawn exactly this query:
 
-1. the query's start and goal configurations → TCP poses (FK) → pitch/yaw of the approach
-   axis → human features in the task frame (`TaskFrame.feature_from_via`, the inverse of the
+1. the query's start and goal configurations → TCP poses (FK) → pitch/yaw (roll 0) → human
+   features in the task frame (`TaskFrame.feature_from_via`, the inverse of the
    mapping the database used);
 2. the same DMPs (fitted to the same averaged feature, stored in the database's metadata)
    rolled out from the start feature to the goal feature, 101 points (paper eqs. 1-3);
@@ -40,7 +40,7 @@ from ertchd.dmp import DMP
 from ertchd.experience._branch import select_branches
 from ertchd.experience._database import ExperienceDatabase
 from ertchd.experience._generate import _candidates
-from ertchd.robot import fk, ik_batch, pitch_yaw_from_pose
+from ertchd.robot import fk, ik_batch
 from ertchd.tasks import PROBLEM_FAMILY, TaskDef, Via, get_task
 from ertchd.tasks._frame import task_frame
 
@@ -103,9 +103,18 @@ class QueryExperiences:
         return self.database.goals
 
     def feature_of(self, q: ArrayLike) -> NDArray[np.float64]:
-        """The human feature (5,) whose TCP pose is the configuration ``q``'s (roll ignored)."""
+        """The human feature (5,) whose TCP pose is the configuration ``q``'s.
+
+        Pitch and yaw of ``R = Rz(yaw) Ry(pi/2 + pitch)`` (roll 0, the poses' convention,
+        `ertchd.robot.pose_from_position_pitch_yaw`) read from the whole rotation:
+        ``yaw = atan2(-R[0, 1], R[1, 1])`` (the tool's y axis is ``(-sin yaw, cos yaw, 0)``),
+        ``pitch = atan2(-R[2, 2], -R[2, 0])``.  Exact for roll-0 poses, including the box's
+        straight-down ones, where the approach axis alone (`pitch_yaw_from_pose`) has no yaw.
+        """
         tcp = fk(np.asarray(q, dtype=float))
-        pitch, yaw = pitch_yaw_from_pose(tcp)
+        rot = tcp[:3, :3]
+        yaw = np.arctan2(-rot[0, 1], rot[1, 1])
+        pitch = np.arctan2(-rot[2, 2], -rot[2, 0])
         via = Via(tuple(float(x) for x in tcp[:3, 3]), float(pitch), float(yaw))
         return self.frame.feature_from_via(via)
 

@@ -110,15 +110,24 @@ def _joint_plot() -> rrb.TimeSeriesView:
     return rrb.TimeSeriesView(origin="joints", name="Joint angles (rad)")
 
 
+QUALITY_SERIES: tuple[tuple[str, str, tuple[int, int, int]], ...] = (
+    ("length_ratio", "joint-space length / straight line between its ends", (214, 39, 40)),
+    ("counter_rotation", "wrist counter-rotation, q4 against q6 (rad)", (255, 127, 14)),
+    ("min_abs_q5", "closest approach to the wrist singularity, min |q5| (rad)", (44, 160, 44)),
+    ("head_step", "joint-space length of the first 10 steps (rad)", (31, 119, 180)),
+)
+"""Bar charts of :func:`ertchd.record._rerun.log_experience_quality`: key of
+`experience_quality`, title, colour."""
+
+
 def experiences_blueprint() -> rrb.Blueprint:
     """The scene with the experience database as faint TCP curves, the robot moving along the
     selected experience (red, timeline ``waypoint``, playing), its joint angles, and every
     experience's joint-space quality (length against the straight line, wrist counter-rotation,
-    min |q5|) over the timeline ``experience``."""
-    whole = rrb.VisibleTimeRange("experience", start=rrb.TimeRangeBoundary.infinite(),
-                                 end=rrb.TimeRangeBoundary.infinite())
-    quality = rrb.TimeSeriesView(origin="quality", name="Experience quality (rad) per experience",
-                                 time_ranges=whole)
+    min |q5|, first steps) as bar charts, one bar per experience."""
+    quality = rrb.Tabs(*(rrb.BarChartView(origin=f"quality/{key}", name=title)
+                         for key, title, _ in QUALITY_SERIES),
+                       name="Experience quality, one bar per experience")
     return rrb.Blueprint(
         rrb.Horizontal(_world_view("Experiences (faint) and the one the robot follows (red)"),
                        rrb.Vertical(_joint_plot(), quality), column_shares=[2, 1]),

@@ -30,7 +30,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ertchd._io import temp_sibling
-from ertchd.record._blueprints import STAGES, blueprint_for
+from ertchd.record._blueprints import QUALITY_SERIES, STAGES, blueprint_for
 
 __all__ = [
     "QUALITY_SERIES",
@@ -412,23 +412,18 @@ def log_dmp_rollouts(rec: rr.RecordingStream, rollouts: np.ndarray, *, reference
     _log_trajectory_groups(rec, groups, columns, entity, "paths")
 
 
-QUALITY_SERIES: tuple[tuple[str, str, tuple[int, int, int]], ...] = (
-    ("length", "joint-space length (rad)", (214, 39, 40)),
-    ("straight", "straight line between its ends (rad)", (31, 119, 180)),
-    ("counter_rotation", "wrist counter-rotation q4 vs q6 (rad)", (255, 127, 14)),
-    ("min_abs_q5", "closest approach to the wrist singularity, min |q5| (rad)", (44, 160, 44)),
-)
-"""Series of :func:`log_experience_quality`: key of `experience_quality`, legend, colour."""
 
 
 def log_experience_quality(rec: rr.RecordingStream, quality: dict[str, np.ndarray], *,
-                           entity: str = "quality", timeline: str = "experience") -> None:
-    """Per-experience joint-space measures (`ertchd.experience.experience_quality`) as one line
-    per measure over the experience index: how far each experience travels against the straight
-    line between its own ends, how much its wrist turns against itself, how near it passes the
-    wrist singularity."""
-    for key, name, color in QUALITY_SERIES:
-        _series(rec, f"{entity}/{key}", np.asarray(quality[key], dtype=float), timeline, color, 2.0, name)
+                           entity: str = "quality") -> None:
+    """Per-experience joint-space measures (`ertchd.experience.experience_quality`), one static
+    bar chart each (``{entity}/{key}``, one bar per experience, in database order): how far an
+    experience travels against the straight line between its own ends, how much its wrist
+    turns against itself, how near it passes the wrist singularity, how far its first steps
+    move.  Static, so they show on any timeline."""
+    for key, _, color in QUALITY_SERIES:
+        values = np.nan_to_num(np.asarray(quality[key], dtype=float), posinf=0.0)
+        rec.log(f"{entity}/{key}", rr.BarChart(values, color=color), static=True)
 
 
 def log_joint_scalars(rec: rr.RecordingStream, path: np.ndarray, *, entity: str = "joints",
