@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ertchd.bench._profiles import ERTC_RADIUS
 from ertchd.experience import ExperienceDatabase, QueryExperiences, quality_summary
 from ertchd.planners import ERTC
 from ertchd.tasks import VALIDATION_STREAM, get_task, problem_set
@@ -37,12 +38,14 @@ from ertchd.world import PathAuditor, World, planner_problem
 PLANNERS = ("ERTC-HD", "ERTC-HD-query", "ERTC-line")
 
 
-def _planner(name: str, db: ExperienceDatabase, task: str) -> ERTC:
+def _planner(name: str, db: ExperienceDatabase, task: str, radius: float) -> ERTC:
     if name == "ERTC-HD":
-        return ERTC(db, name=name)
+        return ERTC(db, radius=radius, name=name)
     if name == "ERTC-HD-query":
-        return ERTC(QueryExperiences(db, task), name=name)
-    return ERTC(None, name=name)
+        return ERTC(QueryExperiences(db, task), radius=radius, name=name)
+    if name == "ERTC-line":
+        return ERTC(None, radius=radius, name=name)
+    raise SystemExit(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
 
 
 def _valid_prefix(world: World, mapped: np.ndarray) -> int:
@@ -51,7 +54,7 @@ def _valid_prefix(world: World, mapped: np.ndarray) -> int:
 
 
 def run(dbs: dict[str, Path], n: int, seed: int, max_iterations: int | None,
-        time_limit: float | None, planners: tuple[str, ...]) -> dict:
+        time_limit: float | None, planners: tuple[str, ...], radius: float = ERTC_RADIUS) -> dict:
     out: dict = {}
     for task, path in dbs.items():
         db = ExperienceDatabase.load(path)
@@ -59,7 +62,8 @@ def run(dbs: dict[str, Path], n: int, seed: int, max_iterations: int | None,
         probs = problem_set(task, "condition1", seed=seed, n=n, stream=VALIDATION_STREAM).problems
         q = quality_summary(db.paths)
         print(f"\n## {task}: {path} — {n} problems from {VALIDATION_STREAM!r} (seed {seed}), "
-              f"limit {limit:g} s" + (f", cap {max_iterations} iterations" if max_iterations else ""))
+              f"limit {limit:g} s, radius {radius:g}"
+              + (f", cap {max_iterations} iterations" if max_iterations else ""))
         print(f"database: median length {q['median_length']:.2f} rad vs straight "
               f"{q['median_straight']:.2f} (ratio {q['median_length_ratio']:.2f}, p90 "
               f"{q['length_ratio_p90']:.2f}); travel q1..q6 {q['median_travel']}; "
@@ -68,8 +72,8 @@ def run(dbs: dict[str, Path], n: int, seed: int, max_iterations: int | None,
               f"{q['median_head_step']:.2f} rad")
         rows = {}
         for name in planners:
-            planner = _planner(name, db, task)
-            times, ok_t, solved, prefix, sources, costs = [], [], 0, [], [], []
+            planner = _planner(name, db, task, radius)
+            times, ok_t, solved, prefix, sources, costs, capped = [], [], 0, [], [], [], 0
             for i, p in enumerate(probs):
                 with World(p.scene) as world, PathAuditor(p.scene) as auditor:
                     kw = {"max_iterations": max_iterations} if max_iterations else {}
@@ -82,18 +86,21 @@ def run(dbs: dict[str, Path], n: int, seed: int, max_iterations: int | None,
                     if "mapped_experience" in res.info:
                         prefix.append(_valid_prefix(world, res.info["mapped_experience"]))
                     sources.append(res.info.get("experience_source"))
+                    capped += bool(max_iterations) and res.iterations >= max_iterations
                     costs.append(res.info.get("selection_cost"))
             t = np.array(times)
             rows[name] = {"solved": solved, "n": len(probs), "mean_time_all": float(t.mean()),
                           "mean_time_success": float(np.mean(ok_t)) if ok_t else None,
                           "median_valid_prefix": float(np.median(prefix)) if prefix else None,
                           "query_experiences": sum(s == "query" for s in sources),
+                          "stopped_by_cap": int(capped),
                           "median_selection_cost": float(np.median([c for c in costs if c is not None]))
                           if name == "ERTC-HD" else None}
             r = rows[name]
             mts = "–" if r["mean_time_success"] is None else f"{r['mean_time_success']:.2f} s"
             extra = (f", {r['query_experiences']}/{len(probs)} query experiences"
                      if name == "ERTC-HD-query" else "")
+            extra += f", {capped} stopped by the cap" if max_iterations else ""
             extra += (f", median selection cost {r['median_selection_cost']:.2f} rad"
                       if r["median_selection_cost"] is not None else "")
             print(f"  {name:14s} {solved:3d}/{len(probs)}  mean time over successes {mts:>8s}, "
@@ -116,6 +123,7 @@ def main() -> None:
     ap.add_argument("--max-iterations", type=int, default=None)
     ap.add_argument("--time-limit", type=float, default=None, help="default: each task's (60 / 20 / 60 s)")
     ap.add_argument("--planners", default=",".join(PLANNERS))
+    ap.add_argument("--radius", type=float, default=ERTC_RADIUS, help="ERTC's tube radius (all three)")
     ap.add_argument("--json", type=Path, help="also write the figures here")
     a = ap.parse_args()
     dbs = dict(item.split("=", 1) for item in a.db)
@@ -126,7 +134,7 @@ def main() -> None:
         ap.error("give --run RUN or --db task=PATH")
     t0 = time.perf_counter()
     res = run({t: Path(p) for t, p in dbs.items()}, a.problems, a.seed, a.max_iterations, a.time_limit,
-              tuple(a.planners.split(",")))
+              tuple(a.planners.split(",")), a.radius)
     print(f"took {time.perf_counter() - t0:.0f} s")
     if a.json:
         a.json.write_text(json.dumps(res, indent=1))

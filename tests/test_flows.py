@@ -87,7 +87,7 @@ def test_overlapping_runs_write_each_entry_once_and_agree(smoke_runs):
     docs = [json.loads(Path(r["run_dir"], "outputs.json").read_text()) for r in (first, second)]
     assert docs[0]["outputs"] == docs[1]["outputs"]
     assert docs[0]["files"] == docs[1]["files"] and len(docs[0]["files"]) > 20
-    assert sorted([first["stages"].pop("trials"), second["stages"].pop("trials")]) == ["0 run", "10 run"]
+    assert sorted([first["stages"].pop("trials"), second["stages"].pop("trials")]) == ["0 run", "14 run"]
     # a run that waited for an entry reused it ("Completed"), or found the other's cache record
     assert set(first["stages"].values()) | set(second["stages"].values()) <= {"Completed", "Cached"}
     store = Path(docs[0]["outputs"]["demonstrations/box_place-mocap"]["path"]).parents[1]
@@ -105,8 +105,8 @@ def test_pipeline_writes_every_output(smoke_runs):
     assert [line for line in report.splitlines() if "trials**:" in line] == ["- **trials**: 10"], report
     assert (run / "report" / "fig8.png").stat().st_size > 10_000
     trials = pl.read_parquet(run / "report" / "trials.parquet")
-    # 5 planners × 2 conditions × 1 problem × 1 repeat, every one with a status
-    assert trials.height == 10 and trials["status"].is_in(["EXACT", "TIMEOUT"]).all()
+    # 7 planners × 2 conditions × 1 problem × 1 repeat, every one with a status
+    assert trials.height == 14 and trials["status"].is_in(["EXACT", "TIMEOUT"]).all()
     assert set(trials["planner"]) == {"ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect"}
     # a solved trial's path passed the independent re-check
     assert trials.filter(pl.col("solved"))["path_valid"].all()
@@ -350,7 +350,7 @@ def _artifacts(flow_run_id) -> dict[str, object]:
 
 STAGE_RUNS = ("demonstrations[box_place/mocap]", "demonstrations[box_place/rgb]", "feature[box_place/mocap]",
               "feature[box_place/rgb]", "experiences[box_place/mocap]", "experiences[box_place/rgb]",
-              "rrtc-experiences[box_place]", "report[smoke: 10 trials]", "plans[box_place]")
+              "rrtc-experiences[box_place]", "report[smoke: 14 trials]", "plans[box_place]")
 
 
 def test_stage_logs_and_the_run_folder_reach_the_api(smoke_runs):
@@ -407,7 +407,7 @@ def test_flow_result_is_persisted(smoke_runs):
     # (an earlier test took "trials" out of the returned dict)
     assert {k: v for k, v in stored["stages"].items() if k != "trials"} == \
         {k: v for k, v in first["stages"].items() if k != "trials"}
-    assert stored["stages"]["trials"] in ("0 run", "10 run")
+    assert stored["stages"]["trials"] in ("0 run", "14 run")
 
 
 def test_artifacts_embed_the_figure_and_show_percentages(smoke_runs):
@@ -425,7 +425,7 @@ def test_artifacts_embed_the_figure_and_show_percentages(smoke_runs):
     fig = (Path(first["run_dir"]) / "report" / "fig8.png").read_bytes()
     assert inline and base64.b64decode(inline.group(1)) == fig
     rows = json.loads(arts["ertchd-summary"].data)
-    assert len(rows) == 10 and all(re.fullmatch(r"\d+ % \[\d+ %, \d+ %\]", r["success"]) for r in rows), rows
+    assert len(rows) == 14 and all(re.fullmatch(r"\d+ % \[\d+ %, \d+ %\]", r["success"]) for r in rows), rows
     assert first["run_dir"] in arts["ertchd-run"].data
     progress = {**_artifacts(_flow_run_of(second["run_dir"]).id), **arts}
     from prefect.client.orchestration import get_client
