@@ -102,7 +102,7 @@ def test_pipeline_writes_every_output(smoke_runs):
     report = (run / "report" / "report.md").read_text()
     assert report.startswith("#")
     # the report's Run list names the trial count once (the flow's meta key is the report's own)
-    assert [line for line in report.splitlines() if "trials**:" in line] == ["- **trials**: 10"], report
+    assert [line for line in report.splitlines() if "trials**:" in line] == ["- **trials**: 14"], report
     assert (run / "report" / "fig8.png").stat().st_size > 10_000
     trials = pl.read_parquet(run / "report" / "trials.parquet")
     # 7 planners × 2 conditions × 1 problem × 1 repeat, every one with a status
