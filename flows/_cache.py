@@ -1,18 +1,23 @@
-"""The stages' Prefect cache policy: the task's source and its inputs, stable under ``serve``.
+"""The stages' cache: a JSON index from a call's key to its store entry, never Prefect's records.
 
-Prefect's ``TASK_SOURCE`` reads a task's source with :func:`inspect.getsource`.  Under
-``flow.serve`` the runner sends the flow to a subprocess with cloudpickle, which rebuilds the
-task functions with the file name ``<dynamic-code>``: the tasks made at import keep the
-source they captured then, but a copy made at run time (``task.with_options(refresh_cache=
-True)``, the forced recompute of a damaged output) finds none and falls back to a hash of
-the code object, so it stored its cache record under a key no run ever looks up, and every
-later run recomputed the stage again.  :class:`StageCachePolicy` holds the digest of the
-source, taken once when the task is defined, so every copy of a task computes the same key,
-served or not.
+A stage call's key (:func:`call_key`) is the SHA-256 of its task's source digest, taken once
+when the task is defined, and of its inputs, a :class:`~flows._refs.FileRef` counted by its
+``data_sha256`` (Rerun recordings left out), so a recomputed upstream stage whose data is
+unchanged keeps the stages after it cached, served or not.  (Under ``flow.serve`` the runner
+rebuilds task functions with cloudpickle under the file name ``<dynamic-code>``, where
+:func:`inspect.getsource` finds nothing: the digest is fixed at definition for that reason.)
 
-It also keys a :class:`~flows._refs.FileRef` input on its ``data_sha256`` (Rerun recordings
-left out), so a recomputed upstream stage whose data is unchanged keeps the stages after it
-cached.
+Why not Prefect's cache: Prefect persists a cached result as a record whose own metadata names
+the serializer to read it with, and honours it, so a record in the shared store set to
+``"serializer": {"type": "pickle"}`` ran the code of its payload on the next run.  The store is
+shared between runs, machines and object stores: nothing ertchd reads from it is unpickled.
+The stages therefore run with Prefect's caching and result persistence off, and the cache is
+the content-addressed store itself (:mod:`flows._store`): :func:`record_entry` writes
+``<store>/index/<stage>/<call key>.json`` = ``{"entry": "<stage>/<entry key>"}`` after a stage,
+and :func:`lookup_entry` reads it back with :func:`json.loads` only, accepting nothing but that
+exact shape (an entry of the same stage, a 16-hex-digit key, no symlink on the way), so the
+worst a forged index can do is name another genuine entry of the same stage, whose files are
+still checked against its manifest before they are used.
 """
 
 from __future__ import annotations
@@ -21,13 +26,21 @@ import dataclasses
 import hashlib
 import inspect
 import json
+import re
 from collections.abc import Callable
-from pathlib import PurePath
+from pathlib import Path, PurePath
 from typing import Any
 
-from prefect.cache_policies import CachePolicy
-
+from ertchd._io import atomic_write_json
+from ertchd._paths import UnsafePathError, safe_child
 from flows._refs import FileRef
+
+INDEX = "index"
+"""The index's folder below the store root."""
+
+_ENTRY_KEY = re.compile(r"[0-9a-f]{16}")
+_CALL_KEY = re.compile(r"[0-9a-f]{64}")
+_MAX_RECORD = 4096  # an index record is one short line; anything longer is not ours
 
 
 def source_digest(fn: Callable[..., Any]) -> str:
@@ -60,18 +73,53 @@ def stable_inputs(value: Any) -> Any:
                     "pass plain data, a dataclass or a FileRef")
 
 
-@dataclasses.dataclass
-class StageCachePolicy(CachePolicy):
-    """Cache key = SHA-256 of the task's source digest (fixed at definition) and its inputs.
+def call_key(source: str, inputs: dict[str, Any]) -> str:
+    """The cache key of a stage call: SHA-256 of its task's source digest and its inputs."""
+    blob = json.dumps({"source": source, "inputs": stable_inputs(inputs or {})}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
 
-    Differences from ``INPUTS + TASK_SOURCE``: the source is not read again at run time (see
-    the module docstring), and FileRef inputs count by ``data_sha256``, not by path and full
-    hash.
+
+def _index_file(root: Path, stage: str, key: str) -> Path:
+    if not _CALL_KEY.fullmatch(key):
+        raise ValueError(f"call key {key!r} is not a SHA-256 hex digest")
+    return safe_child(root, f"{INDEX}/{stage}/{key}.json", what=f"cache index of stage {stage!r}")
+
+
+def lookup_entry(root: str | Path, stage: str, key: str) -> Path | None:
+    """The store entry recorded for call ``key`` of ``stage``, or None.
+
+    None also for a record that is not exactly ``{"entry": "<stage>/<16 hex digits>"}`` (read
+    as JSON text, nothing else), or whose entry is reached through a symlink: such
+    a record is ignored and the stage runs (and then overwrites it).  The entry need not
+    exist (a deleted entry is recomputed and counted so).
     """
+    root = Path(root)
+    try:
+        f = _index_file(root, stage, key)
+        with open(f, "rb") as fh:
+            raw = fh.read(_MAX_RECORD + 1)
+        record = json.loads(raw) if len(raw) <= _MAX_RECORD else None
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or set(record) != {"entry"} or not isinstance(record["entry"], str):
+        return None
+    stage_part, _, entry_key = record["entry"].partition("/")
+    if stage_part != stage or not _ENTRY_KEY.fullmatch(entry_key):
+        return None
+    try:
+        return safe_child(root, record["entry"], what=f"store entry of stage {stage!r}")
+    except UnsafePathError:
+        return None
 
-    source: str = ""
 
-    def compute_key(self, task_ctx: Any, inputs: dict[str, Any], flow_parameters: dict[str, Any],
-                    **kwargs: Any) -> str:
-        blob = json.dumps({"source": self.source, "inputs": stable_inputs(inputs or {})}, sort_keys=True)
-        return hashlib.sha256(blob.encode()).hexdigest()
+def record_entry(root: str | Path, stage: str, key: str, entry: str | Path) -> bool:
+    """Record that call ``key`` of ``stage`` produced store entry ``entry`` (atomically).
+
+    Only an entry ``<root>/<stage>/<16 hex digits>`` is recorded (True); anything else, e.g.
+    a trial folder or a test's output elsewhere, is not (False): it is not served by key.
+    """
+    root, entry = Path(root).resolve(), Path(entry).resolve()
+    if entry.parent != root / stage or not _ENTRY_KEY.fullmatch(entry.name):
+        return False
+    atomic_write_json(_index_file(root, stage, key), {"entry": f"{stage}/{entry.name}"})
+    return True

@@ -1,6 +1,7 @@
-"""How the pipeline runs its stages: cached Prefect tasks (recomputed when their output is
-damaged), a pool of worker processes for stages side by side with their progress relayed to
-the console board, and the task runner of the trials (a local Dask cluster or an existing one).
+"""How the pipeline runs its stages: Prefect tasks served from the store when their entry is
+recorded and intact (recomputed when it is damaged), a pool of worker processes for stages side
+by side with their progress relayed to the console board, and the task runner of the trials (a
+local Dask cluster or an existing one).
 """
 
 from __future__ import annotations
@@ -17,33 +18,21 @@ from prefect import get_run_logger
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from ertchd._progress import finish_progress, report_progress
 from flows._address import store_address
-from flows._cache import StageCachePolicy
+from flows._cache import call_key, lookup_entry, record_entry
 from flows._checks import check_cluster
 from flows._refs import FileRef
 
 
-def _has_cache_record(stage: Any, parameters: dict[str, Any]) -> bool:
-    """True when Prefect holds a cache record for this call of a stage task (its
-    :class:`~flows._cache.StageCachePolicy` key is in the key storage).  False for a forced
-    recompute (``refresh_cache``) and for any other task."""
-    policy = getattr(stage, "cache_policy", None)
-    if getattr(stage, "refresh_cache", False) or not isinstance(policy, StageCachePolicy) \
-            or not isinstance(policy.key_storage, Path):
-        return False
-    return (policy.key_storage / policy.compute_key(None, parameters, {})).is_file()
-
-
 def _run_task(stage: Any, args: tuple, kwargs: dict[str, Any], runner: Any,
               upstream: dict[str, Any] | None) -> Any:
-    """Run a task to its final state: in this thread (``runner`` None, or a cache hit) or on
-    ``runner`` (a started Prefect task runner; what ``Task.submit`` does, with the upstream
-    task runs named so that the UI draws the stage graph).  Returns the state, or the future
-    when it ran on ``runner``."""
+    """Run a task to its final state: in this thread (``runner`` None) or on ``runner`` (a
+    started Prefect task runner; what ``Task.submit`` does, with the upstream task runs named
+    so that the UI draws the stage graph).  Returns the state, or the future when it ran on
+    ``runner``."""
     from prefect.client.schemas.objects import TaskRunResult
     from prefect.utilities.callables import get_call_parameters
 
-    if runner is None or _has_cache_record(stage, get_call_parameters(stage.fn, args, kwargs)):
-        # A cache hit costs a few API calls: in this thread, no process to start for it.
+    if runner is None:
         return stage(*args, return_state=True, **kwargs)
     deps = {name: {TaskRunResult(id=run_id)} for name, run_id in (upstream or {}).items() if run_id}
     fut = runner.submit(stage, get_call_parameters(stage.fn, args, kwargs), dependencies=deps or None)
@@ -54,24 +43,40 @@ def _run_task(stage: Any, args: tuple, kwargs: dict[str, Any], runner: Any,
 def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, runner: Any = None,
               upstream: dict[str, Any] | None = None, ids: dict[str, Any] | None = None,
               **kwargs: Any) -> FileRef:
-    """Run a cached stage; if its cached output is missing or corrupt, recompute it.
+    """Run a stage, served from the store when its entry is recorded and intact.
 
-    ``states[label]`` records how the stage ended: "Cached", "Completed", or "Recomputed"
-    (a cache hit whose files failed their hash check).  With ``runner`` (a started task
-    runner, e.g. the run's process pool) the stage runs there and this thread waits for it;
-    ``upstream`` maps the stage's parameters to the task-run ids they came from (the edges
-    of the flow run's graph), and ``ids[label]`` receives this stage's task-run id.
+    The stage's store entry is looked up by the key of its inputs and source in the store's
+    JSON index (:func:`flows._cache.lookup_entry`; never Prefect's result records, see
+    :mod:`flows._cache`).  ``states[label]`` records how the stage ended: "Cached" (the entry
+    was recorded and intact: the task runs in this thread, where its ``claim_dir`` finds the
+    entry, so no process is started for it), "Recomputed" (recorded, but its files fail their
+    manifest's hash: recomputed) or "Completed".  With ``runner`` (a started task runner,
+    e.g. the run's process pool) a stage that computes runs there and this thread waits for
+    it; ``upstream`` maps the stage's parameters to the task-run ids they came from (the
+    edges of the flow run's graph), and ``ids[label]`` receives this stage's task-run id.
     """
-    done = _run_task(stage, args, kwargs, runner, upstream)
+    from prefect.utilities.callables import get_call_parameters
+
+    from flows._stage_tasks import _SOURCES, store_root
+    from flows._store import complete_entry
+
+    source = _SOURCES.get(stage.name)
+    key = call_key(source, get_call_parameters(stage.fn, args, kwargs)) if source is not None else None
+    root = store_root()
+    entry = lookup_entry(root, stage.name, key) if key is not None else None
+    how = "Completed"
+    if entry is not None and complete_entry(entry) is not None:
+        how, done = "Cached", _run_task(stage, args, kwargs, None, upstream)
+    else:
+        if entry is not None:
+            get_run_logger().warning("cached output of %s is missing or corrupt; recomputing", label)
+            how = "Recomputed"
+        done = _run_task(stage, args, kwargs, runner, upstream)
     state = getattr(done, "state", done)
     ref = state.result()
-    states[label] = state.name
-    if not ref.ok():
-        get_run_logger().warning("cached output of %s is missing or corrupt; recomputing", label)
-        done = _run_task(stage.with_options(refresh_cache=True), args, kwargs, runner, upstream)
-        state = getattr(done, "state", done)
-        ref = state.result()
-        states[label] = "Recomputed"
+    states[label] = how
+    if key is not None:
+        record_entry(root, stage.name, key, ref.path)
     if ids is not None:
         ids[label] = getattr(done, "task_run_id", None) or state.state_details.task_run_id
     return ref

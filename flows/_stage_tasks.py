@@ -1,11 +1,13 @@
 """How a pipeline stage becomes a Prefect task: cached, one writer per store entry, logged.
 
-A stage task (:func:`_stage_task`) caches across runs on its inputs and source
-(:class:`~flows._cache.StageCachePolicy`, the same key served or not) with persisted results,
-runs as :func:`~flows._store.locked_stage` (one writer per store entry) and logs a "started"
-and a "done in" line.  Its outputs go below :func:`_stage_dir`, the store entry keyed by its
-inputs, its source and the library digest (:func:`~flows._refs.stage_key`).  Long stages
-show their progress as a Prefect progress artifact (:func:`_progress_artifact`).
+A stage task (:func:`_stage_task`) is cached across runs by its store entry, looked up by the
+key of its inputs and source (:func:`flows._cache.call_key`, :func:`flows._running.run_stage`),
+never by Prefect's result records (Prefect's caching and result persistence are off: see
+:mod:`flows._cache`); it runs as :func:`~flows._store.locked_stage` (one writer per store
+entry) and logs a "started" and a "done in" line. Its outputs go below :func:`_stage_dir`, the
+store entry keyed by its inputs, its source and the library digest
+(:func:`~flows._refs.stage_key`). Long stages show their progress as a Prefect progress
+artifact (:func:`_progress_artifact`).
 """
 
 from __future__ import annotations
@@ -20,11 +22,12 @@ from typing import Any
 
 from prefect import get_run_logger, task
 from prefect.artifacts import create_progress_artifact, update_progress_artifact
+from prefect.cache_policies import NO_CACHE
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from ertchd._progress import progress_listener
 from flows._address import local_root, store_address
-from flows._cache import StageCachePolicy, source_digest
+from flows._cache import source_digest
 from flows._refs import FileRef, stage_key
 from flows._store import locked_stage
 
@@ -58,17 +61,20 @@ def _logged(fn: Callable[..., FileRef]) -> Callable[..., FileRef]:
 
 
 def _stage_task(name: str, **kwargs: Any) -> Callable:
-    """A cached stage task: its cache key is :class:`~flows._cache.StageCachePolicy`'s, and it
-    runs as :func:`~flows._store.locked_stage` (one writer per store entry), logging its start
-    and end."""
-    root = store_root() / "prefect"
+    """A stage task: it runs as :func:`~flows._store.locked_stage` (one writer per store entry),
+    logging its start and end; its source digest is recorded for the cache key
+    (:func:`flows._cache.call_key`).
+
+    Prefect's cache and result persistence are off (``NO_CACHE``, ``persist_result=False``):
+    Prefect would read a cached result back with whatever serializer the stored record names,
+    pickle included, and the store is shared (:mod:`flows._cache`).  The result, a
+    :class:`~flows._refs.FileRef`, comes back in memory; the store entry is the cache.
+    """
 
     def decorate(fn: Callable[..., FileRef]) -> Any:
         _SOURCES[name] = source_digest(fn)
-        policy = StageCachePolicy(source=_SOURCES[name]).configure(key_storage=root / "keys")
-        # Path objects, not strings: Prefect reads a string as the slug of a saved storage block.
         return task(_logged(locked_stage(fn, log=lambda: get_run_logger().info)), name=name,
-                    cache_policy=policy, result_storage=root / "results", persist_result=True, **kwargs)
+                    cache_policy=NO_CACHE, persist_result=False, **kwargs)
 
     return decorate
 

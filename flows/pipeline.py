@@ -4,13 +4,14 @@ databases (human, RRT-Connect, GMR) → planning trials → statistics and repor
 Every stage is one Prefect task (:mod:`flows._stages`, made by :mod:`flows._stage_tasks`) that
 calls the library, writes its outputs below the stage store (``ERTCHD_STORE``,
 content-addressed by the stage's inputs and the ``ertchd`` code digest) and returns a
-:class:`~flows._refs.FileRef`.  Tasks cache across runs on their inputs and source
-(:class:`~flows._cache.StageCachePolicy`, the same key served or not) with persisted results;
-the code digest is one of every task's inputs, so an edit in ``ertchd/`` invalidates the
-stages that depend on it, while a recomputed stage whose data is unchanged (only its Rerun
-recordings differ) leaves the stages after it cached.  Runs sharing the store write each entry
-one at a time (:func:`~flows._store.claim_dir`): a second run waits and reuses the entry.  A
-cached result whose file was deleted or changed is detected by its hash and recomputed.
+:class:`~flows._refs.FileRef`. Tasks are cached across runs by their store entry, found by the
+key of their inputs and source in the store's JSON index (:mod:`flows._cache`; Prefect's
+pickled result records are not used, so nothing read from the store is unpickled); the code
+digest is one of every task's inputs, so an edit in ``ertchd/`` invalidates the stages that
+depend on it, while a recomputed stage whose data is unchanged (only its Rerun recordings
+differ) leaves the stages after it cached. Runs sharing the store write each entry one at a
+time (:func:`~flows._store.claim_dir`): a second run waits and reuses the entry. A cached
+result whose file was deleted or changed is detected by its hash and recomputed.
 
 Independent stages run side by side (:func:`_run_chains`): each chain (demonstrations →
 feature → experiences of one task and channel, ERTC-RRTC's database of one task) is a thread

@@ -104,15 +104,14 @@ def test_data_digest_leaves_out_rerun_recordings(tmp_path):
 
 
 def test_stage_cache_key_holds_the_source_and_counts_file_refs_by_their_data():
-    from flows._cache import StageCachePolicy, stable_inputs
+    from flows._cache import call_key, stable_inputs
 
-    policy = StageCachePolicy(source="digest-a")
     before = FileRef("/store/demonstrations/k", "full-1", "data")
     recomputed = FileRef("/store/demonstrations/k", "full-2", "data")  # new recording, same data
-    key = policy.compute_key(None, {"demos": before, "n": 20}, {})
-    assert key == policy.compute_key(None, {"demos": recomputed, "n": 20}, {})
-    assert key != policy.compute_key(None, {"demos": FileRef("/store/x", "f", "other"), "n": 20}, {})
-    assert key != StageCachePolicy(source="digest-b").compute_key(None, {"demos": before, "n": 20}, {})
-    assert key == policy.configure(key_storage="/elsewhere").compute_key(None, {"n": 20, "demos": before}, {})
+    key = call_key("digest-a", {"demos": before, "n": 20})
+    assert key == call_key("digest-a", {"demos": recomputed, "n": 20})
+    assert key != call_key("digest-a", {"demos": FileRef("/store/x", "f", "other"), "n": 20})
+    assert key != call_key("digest-b", {"demos": before, "n": 20})
+    assert key == call_key("digest-a", {"n": 20, "demos": before})
     with pytest.raises(TypeError, match="no stable cache key"):
         stable_inputs({"lock": threading.Lock()})
