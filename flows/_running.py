@@ -201,6 +201,44 @@ def _check_cluster(dask_address: str, log: Callable[[str], None] | None = print)
         check_cluster(client, store_address(), api_url, temporary, log=log)
 
 
+def _local_cluster(**kwargs: Any) -> Any:
+    """A :class:`distributed.LocalCluster` whose scheduler and workers serve no HTTP pages.
+
+    With the dashboard off, Dask's scheduler and workers still answer HTTP (an ``info`` page
+    with the workers, their logs and call stacks, Prometheus metrics, a proxy) without TLS;
+    the routes are emptied while the cluster is made (the nannies hand this configuration to
+    the worker processes they start).
+    """
+    import dask
+    import distributed
+
+    with dask.config.set({"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}):
+        return distributed.LocalCluster(**kwargs)
+
+
+def local_cluster_kwargs(workers: int) -> dict[str, Any]:
+    """The settings of a run's temporary local Dask cluster: only this run can reach it.
+
+    Anyone who can connect to a Dask scheduler can run code on its workers
+    (``Client(address).submit(...)``), and the dashboard shows logs, stacks and the address.
+    So: scheduler, nanny and worker processes listen on 127.0.0.1 only; the dashboard is off
+    (and :func:`_local_cluster` serves no HTTP pages); and every connection is TLS with
+    certificates made for this cluster alone (``security=True`` is
+    :meth:`distributed.security.Security.temporary`: a key and a self-signed certificate in
+    memory, which the cluster passes to the workers it starts and to the run's client;
+    it requires ``cryptography``), so a ``Client`` without them is refused in the handshake.
+    """
+    # Processes, one thread each: PyBullet clients are not safe to share across threads.
+    # Scratch space below ERTCHD_HOME, one sub-folder per worker, not a temp folder shared by all.
+    scratch = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve() / "dask-scratch"
+    return {"n_workers": workers, "threads_per_worker": 1, "processes": True, "host": "127.0.0.1",
+            "protocol": "tls://", "security": True, "dashboard_address": None,
+            "worker_dashboard_address": None, "local_directory": str(scratch),
+            # the HTTP server left without routes: a free loopback port, not 8787 (where a
+            # second run would warn "Perhaps you already have a cluster running?")
+            "scheduler_kwargs": {"dashboard_address": "127.0.0.1:0"}}
+
+
 def _task_runner(dask_address: str | None, workers: int) -> Any:
     from prefect_dask import DaskTaskRunner
 
@@ -208,10 +246,4 @@ def _task_runner(dask_address: str | None, workers: int) -> Any:
 
     if dask_address:  # a scheduler that need not have ertchd installed
         return ClusterTaskRunner(address=dask_address)
-    # Processes, one thread each: PyBullet clients are not safe to share across threads.
-    # Scratch space below ERTCHD_HOME, one sub-folder per worker, not a temp folder shared by all.
-    scratch = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve() / "dask-scratch"
-    return DaskTaskRunner(cluster_kwargs={"n_workers": workers, "threads_per_worker": 1, "processes": True,
-                                          "dashboard_address": ":0", "local_directory": str(scratch)})
-
-
+    return DaskTaskRunner(cluster_class=_local_cluster, cluster_kwargs=local_cluster_kwargs(workers))

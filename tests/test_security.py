@@ -110,3 +110,34 @@ def test_an_index_record_through_a_symlink_is_ignored(tmp_path):
     f.parent.mkdir(parents=True)
     f.write_text(json.dumps({"entry": "served-toy/0123456789abcdef"}))
     assert lookup_entry(store, "served-toy", key) is None
+
+
+# ------------------------------------------------------------------------ item 3: the local cluster
+def test_the_local_cluster_admits_only_the_run(tmp_path, monkeypatch):
+    """The run's temporary Dask cluster: TLS on 127.0.0.1, no dashboard, and a client without
+    the run's certificates is refused (anyone who connects could run code on the workers)."""
+    import urllib.error
+    import urllib.request
+
+    import distributed
+    import psutil
+
+    from flows._running import _task_runner
+
+    monkeypatch.setenv("ERTCHD_HOME", str(tmp_path))
+    with _task_runner(None, 1) as runner:
+        client = runner.client
+        address = client.scheduler.address
+        assert address.startswith("tls://127.0.0.1:"), address
+        http = client.cluster.scheduler.http_server  # what a dashboard would be served from
+        for page in ("/status", "/info/main/workers.html", "/health", "/metrics"):
+            with pytest.raises(urllib.error.HTTPError, match="404"):
+                urllib.request.urlopen(f"http://{http.address}:{http.port}{page}", timeout=5)
+        listening = [c.laddr for p in [psutil.Process(), *psutil.Process().children(recursive=True)]
+                     for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+        assert listening and all(a.ip == "127.0.0.1" for a in listening), listening
+        with pytest.raises((OSError, TimeoutError)):
+            distributed.Client(address.replace("tls://", "tcp://"), timeout="3s")
+        with pytest.raises((OSError, TimeoutError, TypeError)):
+            distributed.Client(address, timeout="3s")  # tls without the run's certificates
+        assert client.submit(sum, [1, 2]).result(timeout=60) == 3  # the run itself gets in
