@@ -15,7 +15,7 @@ import os
 import stat
 from pathlib import Path, PurePosixPath
 
-__all__ = ["UnsafePathError", "check_no_symlinks", "safe_child"]
+__all__ = ["UnsafePathError", "check_no_symlinks", "plain_name", "safe_child"]
 
 
 class UnsafePathError(ValueError):
@@ -48,8 +48,44 @@ def check_no_symlinks(root: str | os.PathLike[str], path: str | os.PathLike[str]
     return path
 
 
+_FIX = "use a plain name of letters, digits, '-', '_' and '.'"
+
+
+def plain_name(name: str | os.PathLike[str], *, what: str, nested: bool = True, fix: str = _FIX) -> str:
+    """``name`` itself if it is a plain relative name (the rule of :func:`safe_child` without a
+    root: for checking input data before anything is written).
+
+    Raises
+    ------
+    UnsafePathError
+        An empty or absolute name, a ``..`` or ``.`` or empty component, a NUL byte, a
+        non-text name, or (``nested`` False) more than one component.
+    """
+    try:
+        text = os.fspath(name)
+    except TypeError:
+        text = name  # type: ignore[assignment]
+    if not isinstance(text, str):
+        raise UnsafePathError(f"{what} {text!r} is not a text name; {fix}")
+    reason = None
+    if not text.strip():
+        reason = "it is empty"
+    elif "\0" in text:
+        reason = "it holds a NUL byte"
+    elif text.startswith(("/", "\\")) or Path(text).is_absolute():
+        reason = "it is absolute"
+    elif any(p in ("", ".", "..") for p in text.replace("\\", "/").split("/")):
+        reason = "it has an empty, '.' or '..' part"
+    elif not nested and len(PurePosixPath(text).parts) != 1:
+        reason = "it has more than one part"
+    if reason is not None:
+        kind = "a single name" if not nested else "a relative path"
+        raise UnsafePathError(f"{what} {text!r} is not {kind} ({reason}); {fix}")
+    return text
+
+
 def safe_child(root: str | os.PathLike[str], name: str | os.PathLike[str], *, what: str,
-               nested: bool = True) -> Path:
+               nested: bool = True, fix: str = _FIX) -> Path:
     """``root / name`` if ``name`` is a plain relative name that stays inside ``root``.
 
     Parameters
@@ -63,6 +99,8 @@ def safe_child(root: str | os.PathLike[str], name: str | os.PathLike[str], *, wh
         What the name is, for the message (``"demo_id in tracks.parquet"``).
     nested : bool
         Allow ``a/b`` (a file below a sub-folder); False for a single component (an id).
+    fix : str
+        What the user should do about a bad name (the message's end).
 
     Returns
     -------
@@ -72,27 +110,8 @@ def safe_child(root: str | os.PathLike[str], name: str | os.PathLike[str], *, wh
     Raises
     ------
     UnsafePathError
-        One line naming the input and the fix: an empty or absolute name, a ``..`` or ``.``
-        component, a NUL byte, a ``/`` where one component is expected, or a symlink on the way
-        (each existing component checked with ``lstat``).
+        One line naming the input and the fix: a name :func:`plain_name` refuses, or a
+        symlink on the way (each existing component below ``root`` checked with ``lstat``).
     """
-    text = os.fspath(name)
-    if not isinstance(text, str):
-        raise UnsafePathError(f"{what} {text!r} is not a text name; use a plain relative name")
-    parts = PurePosixPath(text).parts
-    reason = None
-    if not text or not text.strip():
-        reason = "it is empty"
-    elif "\0" in text:
-        reason = "it holds a NUL byte"
-    elif text.startswith(("/", "\\")) or Path(text).is_absolute():
-        reason = "it is absolute"
-    elif any(p in ("..", ".") for p in text.replace("\\", "/").split("/")) or "" in text.split("/"):
-        reason = "it has an empty, '.' or '..' part"
-    elif not nested and len(parts) != 1:
-        reason = "it has more than one part"
-    if reason is not None:
-        kind = "a single name" if not nested else "a relative path"
-        raise UnsafePathError(f"{what} {text!r} is not {kind} inside {root} ({reason}); use a plain "
-                              "name of letters, digits, '-', '_' and '.'")
-    return check_no_symlinks(root, Path(root).joinpath(*parts), what=f"{what} {text!r}")
+    text = plain_name(name, what=what, nested=nested, fix=fix)
+    return check_no_symlinks(root, Path(root).joinpath(*PurePosixPath(text).parts), what=f"{what} {text!r}")

@@ -17,7 +17,7 @@ from typing import Any
 
 from ertchd._io import atomic_write_json
 from flows._refs import output_files, sha256_path
-from flows._rundir import RUN_MARKER, RunFolderError, RunMarker
+from flows._rundir import RUN_MARKER, RunFolderError, RunMarker, owned_paths
 
 OUTPUTS_NAME = "outputs.json"
 """Every stage's output (path + SHA-256), the files of the run folder and their SHA-256."""
@@ -154,6 +154,9 @@ def publish_run(run_dir: str | os.PathLike, refs: dict[str, Any], states: dict[s
     for name, ref in refs.items():
         for rel in output_files(ref):
             sources[f"{name}/{rel}" if rel else name] = Path(ref.path) / rel if rel else Path(ref.path)
+    # Every path written or deleted below, checked before anything changes (a name from a
+    # marker or a store listing, a sub-folder replaced by a symlink).
+    owned_paths(run_dir, [*sources, OUTPUTS_NAME, *owned], what="output")
     for rel in [*sources, OUTPUTS_NAME]:
         dst = run_dir / rel
         for parent in [*reversed(Path(rel).parents[:-1])]:

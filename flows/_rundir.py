@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ertchd._io import atomic_write_json
+from ertchd._paths import UnsafePathError, plain_name, safe_child
 
 RUN_MARKER = ".ertchd-run.json"
 """The run folder's ownership record (profile, seed, files written by ertchd)."""
@@ -79,7 +80,15 @@ class RunMarker:
             d = json.loads(path.read_text())
             if d.get("format") != MARKER_FORMAT:
                 raise ValueError(f"format {d.get('format')!r}")
-            return cls(dict(d["profile"]), int(d["seed"]), [str(f) for f in d.get("owned", [])])
+            owned = d.get("owned", [])
+            if not isinstance(owned, list):
+                raise ValueError("'owned' is not a list")
+            # ertchd deletes and replaces what "owned" names: only plain names below the folder
+            owned = [plain_name(f, what="'owned' entry", fix="ertchd writes only below the run folder: "
+                                "move the folder away or remove the entry") for f in owned]
+            return cls(dict(d["profile"]), int(d["seed"]), owned)
+        except UnsafePathError as exc:
+            raise RunFolderError(f"{path}: {exc}") from None
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise RunFolderError(f"{path} is corrupt ({exc}); move the folder away or fix the file") from None
 
@@ -92,6 +101,15 @@ class RunMarker:
     def same_run(self, profile: dict[str, Any], seed: int) -> bool:
         """True when ``profile`` (a `Profile.to_dict`) and ``seed`` are the ones recorded."""
         return _normal(self.profile) == _normal(profile) and self.seed == int(seed)
+
+
+def owned_paths(run_dir: Path, names: Any, what: str = f"'owned' entry in {RUN_MARKER}") -> list[Path]:
+    """``run_dir / name`` for each name (:func:`ertchd._paths.safe_child`: plain, relative, no
+    symlink on the way), or a `RunFolderError` naming the first bad one and the fix."""
+    try:
+        return [safe_child(run_dir, n, what=what) for n in names]
+    except UnsafePathError as exc:
+        raise RunFolderError(f"{run_dir}: {exc}; nothing was replaced") from None
 
 
 def _entries(run_dir: Path) -> list[str]:
@@ -138,6 +156,7 @@ def check_run_dir(run_dir: str | os.PathLike, profile: dict[str, Any], seed: int
             raise RunFolderError(f"--out {run_dir} is not empty ({shown}) and holds no ertchd run "
                                  f"({RUN_MARKER} missing); choose a new or empty folder")
         return run_dir
+    owned_paths(run_dir, marker.owned)  # a sub-folder replaced by a symlink: refused before any stage
     if not marker.same_run(profile, seed):
         raise RunFolderError(
             f"--out {run_dir} holds another run (profile {marker.profile.get('name')!r}, "
@@ -203,9 +222,13 @@ class RunLock:
                                          f"({exc.strerror or exc})") from None
             while True:
                 try:
-                    fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+                    # O_NOFOLLOW: a lock file replaced by a symlink must not truncate its target
+                    fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
                 except OSError as exc:
                     self._undo_dir()
+                    if exc.errno == errno.ELOOP:
+                        raise RunFolderError(f"--out {self.run_dir}: {LOCK_NAME} is a symlink; ertchd "
+                                             "writes only real files in a run folder: remove it") from None
                     raise RunFolderError(f"--out {self.run_dir} is not writable ({exc.strerror or exc}); "
                                          "choose a folder you can write to") from None
                 try:

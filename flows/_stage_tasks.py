@@ -25,6 +25,7 @@ from prefect.artifacts import create_progress_artifact, update_progress_artifact
 from prefect.cache_policies import NO_CACHE
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
+from ertchd._paths import safe_child
 from ertchd._progress import progress_listener
 from flows._address import local_root, store_address
 from flows._cache import source_digest
@@ -109,5 +110,7 @@ def _scene_key(scene: str | None) -> dict[str, str]:
 
 
 def _stage_dir(stage: str, **inputs: Any) -> Path:
-    """The store entry of a call of ``stage`` (its inputs, its task's source, the library digest)."""
-    return store_root() / stage / stage_key(stage, source=_SOURCES[stage], **inputs)
+    """The store entry of a call of ``stage`` (its inputs, its task's source, the library digest);
+    refused if a symlink in the store leads elsewhere (:func:`ertchd._paths.safe_child`)."""
+    return safe_child(store_root(), f"{stage}/{stage_key(stage, source=_SOURCES[stage], **inputs)}",
+                      what="store entry")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -672,3 +673,134 @@ def test_tracks_tables_refuse_coordinates_out_of_range(tmp_path):
     with pytest.raises(DemoDataError, match=r"y = -1000000000\.0 m of wrist at t = 0\.0666"):
         write_tracks(df, tmp_path / "t.parquet")
     assert not (tmp_path / "t.parquet").exists()
+
+
+# ------------------------------------------------ paths from data never leave the run (issue 25)
+def _victims(tmp_path: Path) -> dict[Path, str]:
+    """A user's files outside the run folder, and their content."""
+    victims = {tmp_path / "user" / "fig8.png": "the user's figure", tmp_path / "abs-file": "absolute",
+               tmp_path / "dotdot-file": "two levels up"}
+    for p, text in victims.items():
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text)
+    return victims
+
+
+def _marker_owning(out: Path, owned: list[str]) -> None:
+    from ertchd.bench import get_profile
+    from flows._rundir import RunMarker
+
+    out.mkdir(parents=True, exist_ok=True)
+    RunMarker(get_profile("tiny").to_dict(), 0, []).write(out)
+    doc = json.loads((out / ".ertchd-run.json").read_text())
+    (out / ".ertchd-run.json").write_text(json.dumps(doc | {"owned": owned}))
+
+
+def _owned_absolute(tmp: Path) -> Path:
+    _marker_owning(tmp / "run", [str(tmp / "abs-file")])
+    return tmp / "run"
+
+
+def _owned_dotdot(tmp: Path) -> Path:
+    _marker_owning(tmp / "run", ["../dotdot-file"])
+    return tmp / "run"
+
+
+def _report_is_a_symlink(tmp: Path) -> Path:
+    out = tmp / "run"
+    _marker_owning(out, ["report/report.md", "report/fig8.png"])
+    (out / "report").symlink_to(tmp / "user", target_is_directory=True)
+    return out
+
+
+def _lock_is_a_symlink(tmp: Path) -> Path:
+    out = tmp / "run"
+    _marker_owning(out, [])
+    (out / ".ertchd-run.lock").symlink_to(tmp / "user" / "fig8.png")
+    return out
+
+
+ESCAPE_CASES = [
+    (_owned_absolute, "is not a relative path (it is absolute)"),
+    (_owned_dotdot, "'../dotdot-file' is not a relative path"),
+    (_report_is_a_symlink, "is a symlink"),
+]
+
+
+@pytest.mark.parametrize(("make_out", "needle"), ESCAPE_CASES,
+                         ids=["owned-absolute", "owned-dotdot", "symlink"])
+def test_names_from_a_run_folder_never_reach_outside_it(make_out, needle, tmp_path, isolated_store):
+    """A marker's ``owned`` entries and the folder's sub-folders come from disk: an absolute or
+    ``..`` entry, or a sub-folder replaced by a symlink to a user's folder, is refused by
+    ``ertchd run`` before any stage and by the publish step itself; the user's files are
+    untouched and nothing is written outside ``--out``."""
+    from flows._outputs import publish_run
+    from flows._rundir import RunFolderError
+
+    victims = _victims(tmp_path)
+    out = make_out(tmp_path)
+    refs = _fake_store(tmp_path / "s")
+    refs["report"] = type(refs["report"]).of(_with_fig8(Path(refs["report"].path)))
+    outside = _snapshot(tmp_path / "user")
+    _assert_refused(_invoke("run", "--profile", "tiny", "--out", out), 2, needle)
+    with pytest.raises(RunFolderError, match=re.escape(needle)):
+        publish_run(out, refs, {})
+    assert {p: p.read_text() for p in victims} == victims
+    assert _snapshot(tmp_path / "user") == outside
+
+
+def _with_fig8(report: Path) -> Path:
+    (report / "fig8.png").write_text("ertchd's figure")
+    return report
+
+
+def test_a_lock_file_replaced_by_a_symlink_is_not_followed(tmp_path):
+    from flows._rundir import RunFolderError, RunLock
+
+    victims = _victims(tmp_path)
+    out = _lock_is_a_symlink(tmp_path)
+    with pytest.raises(RunFolderError, match=r"\.ertchd-run\.lock is a symlink"):
+        RunLock(out).acquire()
+    assert {p: p.read_text() for p in victims} == victims
+
+
+def _tracks_with_ids(folder: Path, ids: list[str]) -> Path:
+    sample = pl.read_parquet(SAMPLES / "tracks_sample.parquet")
+    table = pl.concat([sample.with_columns(pl.lit(i).alias("demo_id")) for i in ids])
+    folder.mkdir(parents=True, exist_ok=True)
+    table.write_parquet(folder / "tracks.parquet")
+    return folder / "tracks.parquet"
+
+
+def test_a_demo_id_that_is_a_path_is_refused_before_any_stage(tmp_path, isolated_store):
+    """``demo_id`` ``"/../../<tmp>/victim"`` in a tracks table named the folder ``ertchd run
+    --demos`` replaced: now one line per bad id before anything runs, the victim untouched."""
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "keep.txt").write_text("mine")
+    evil = "/.." * 12 + str(victim)
+    _tracks_with_ids(tmp_path / "demos" / "shelf_pick", ["a", "b", "c", evil])
+    out = tmp_path / "run"
+    res = _invoke("run", "--profile", "tiny", "--task", "shelf_pick", "--demos", tmp_path / "demos",
+                  "--until", "experiences", "--out", out)
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    assert f"demo_id {evil!r} is not a single name" in res.stderr, res.stderr
+    assert (victim / "keep.txt").read_text() == "mine" and sorted(victim.iterdir()) == [victim / "keep.txt"]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("bad", ["/../../victim", "../victim", "a/b", "", "."])
+def test_write_demo_folder_never_leaves_its_folder(bad, tmp_path):
+    """The library's own check (a caller that skipped the scan): the folder that would be
+    replaced must be a plain child of ``out``."""
+    from ertchd.demo._demo_folder import write_demo_folder
+
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "keep.txt").write_text("mine")
+    out = tmp_path / "deep" / "out"
+    out.mkdir(parents=True)
+    with pytest.raises(ValueError, match="demo_id"):
+        write_demo_folder(out, bad, {}, lambda tmp: pytest.fail("produced a demo"))
+    assert (victim / "keep.txt").read_text() == "mine" and list(out.iterdir()) == []

@@ -31,6 +31,7 @@ from typing import Any
 import polars as pl
 
 from ertchd._io import atomic_write_json, file_digest, replace_folder
+from ertchd._paths import safe_child
 
 from ._track_arrays import DemoArrays, demo_arrays
 from ._tracker import tracking_error
@@ -227,13 +228,19 @@ def existing_entry(folder: Path, settings: dict[str, Any]) -> DemoEntry | None:
 def write_demo_folder(out: Path, demo_id: str, settings: dict[str, Any],
                       produce: Callable[[Path], DemoEntry]) -> DemoEntry:
     """Produce one demo in a temporary folder (``produce(tmp)`` writes its files and returns its
-    entry), add ``demo.json`` and rename it into ``out/demo_id``; nothing half-written stays."""
+    entry), add ``demo.json`` and rename it into ``out/demo_id``; nothing half-written stays.
+
+    ``demo_id`` comes from input data (a tracks table's ``demo_id`` column, a file name): it
+    must be one plain name, and ``out/demo_id`` no symlink (:func:`ertchd._paths.safe_child`),
+    since the folder there is replaced.
+    """
+    final = safe_child(out, demo_id, what="demo_id", nested=False)
     tmp = out / f".{demo_id}.{uuid.uuid4().hex}.tmp"
     tmp.mkdir()
     try:
         entry = produce(tmp)
         atomic_write_json(tmp / DEMO_META_NAME, {"settings": settings, "entry": asdict(entry)}, indent=2)
-        replace_folder(tmp, out / demo_id)
+        replace_folder(tmp, final)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)

@@ -46,6 +46,7 @@ import numpy as np
 import polars as pl
 
 from ertchd._io import atomic_write_json, file_digest
+from ertchd._paths import UnsafePathError, plain_name
 from ertchd.feature import hand_pose_from_elbow_wrist
 from ertchd.tasks import TASK_NAMES, build_scene, get_task, task_frame
 from ertchd.world import held_object_clearance
@@ -217,7 +218,13 @@ def _tracks_demo_ids(path: Path, problems: list[str]) -> list[tuple[str, int]]:
         problems.append(f"{path}: not a readable tracks table ({exc})")
         return []
     ids = df.select("demo_id", "target").unique(maintain_order=True)
-    return [(str(d), int(t)) for d, t in ids.iter_rows()]
+    good = []
+    for d, t in ids.iter_rows():
+        try:  # each demo_id names the folder its demo is written to (and replaced)
+            good.append((plain_name(str(d), what="demo_id", nested=False), int(t)))
+        except UnsafePathError as exc:
+            problems.append(f"{path}: {exc}")
+    return good
 
 
 def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
@@ -289,7 +296,11 @@ def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
                 if kind == "png" and fps is None and camera is None:
                     problems.append(f"{p}: PNG frames carry no frame rate; set \"fps\" in {folder / _META}")
             target = targets.get(p.stem, 0)
-            demos.append(UserDemo(p.stem, kind, p, int(target)))
+            try:  # the file's name names its demo's folder (a file "...mp4" would be "..")
+                name = plain_name(p.stem, what="demo name", nested=False)
+                demos.append(UserDemo(name, kind, p, int(target)))
+            except UnsafePathError as exc:
+                problems.append(f"{p}: {exc}")
         ids = [d.demo_id for d in demos]
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
