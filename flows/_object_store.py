@@ -32,6 +32,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from ertchd._paths import safe_child
 from flows._address import is_object_store, local_root, store_fs
 from flows._refs import FileRef, output_files, sha256_path
 
@@ -114,7 +115,8 @@ def fetch_entry(final: str | os.PathLike, work: str | os.PathLike, address: str 
     prefix = f"{root}/{rel}/{doc['prefix']}"
     try:
         for name, digest in doc["files"].items():
-            dst = work / name
+            # the manifest is the object store's: a name leaving ``work`` is refused (ValueError)
+            dst = safe_child(work, name, what="file name in the object store's manifest")
             dst.parent.mkdir(parents=True, exist_ok=True)
             fs.get_file(f"{prefix}/{name}", str(dst))
             if sha256_path(dst) != digest:

@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from ertchd._paths import safe_child
 from flows._address import is_object_store
 
 
@@ -57,10 +58,11 @@ def read_trials(folder: str, local: str | os.PathLike) -> Path:
     local.mkdir(parents=True, exist_ok=True)
     for remote in sorted(fs.glob(f"{path}/part-*.parquet")):
         name = remote.rsplit("/", 1)[-1]
-        if not (local / name).exists():
+        dst = safe_child(local, name, what="trial part in the object store", nested=False)
+        if not dst.exists():
             tmp = local / f".{name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
             fs.get_file(remote, str(tmp))
-            os.replace(tmp, local / name)
+            os.replace(tmp, dst)
     return local
 
 

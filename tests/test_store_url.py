@@ -4,6 +4,7 @@ entries (manifest last, first writer wins) and trial parts uploaded one object e
 
 from __future__ import annotations
 
+import hashlib
 import json
 import uuid
 from pathlib import Path
@@ -195,3 +196,24 @@ def test_run_refuses_a_store_it_cannot_use_in_one_line(store_arg, detail, tmp_pa
     err = res.stderr.strip().splitlines()
     assert len(err) == 1 and detail in err[0] and "Traceback" not in res.output
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("bad", ["../../escaped.txt", "/tmp/escaped.txt", "a/../../escaped.txt"])
+def test_a_manifest_naming_a_path_outside_the_entry_is_not_fetched(bad, object_store, tmp_path, monkeypatch):
+    """The object store's manifest names the files to download: a name that leaves the work
+    folder is refused (the entry is recomputed), nothing is written outside it."""
+    fs, root = store_fs(object_store)
+    _stage(local_root(object_store) / "feature" / "k3", "good")
+    manifest = json.loads(fs.cat_file(f"{root}/feature/k3.json"))
+    fs.pipe_file(f"{root}/feature/k3/{manifest['prefix']}/{bad.lstrip('/')}", b"evil")
+    manifest["files"] = {bad: hashlib.sha256(b"evil").hexdigest()}
+    fs.pipe_file(f"{root}/feature/k3.json", json.dumps(manifest).encode())
+    monkeypatch.setenv("ERTCHD_HOME", str(tmp_path / "machine-b"))
+    final = local_root(object_store) / "feature" / "k3"
+    work = final.with_name(".k3.test.partial")
+    work.mkdir(parents=True)
+    before = sorted(p for p in tmp_path.rglob("*") if p.name == "escaped.txt")
+    assert not fetch_entry(final, work)
+    assert list(work.iterdir()) == []
+    assert sorted(p for p in tmp_path.rglob("*") if p.name == "escaped.txt") == before == []
+    assert not Path("/tmp/escaped.txt").exists()
