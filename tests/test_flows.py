@@ -107,7 +107,8 @@ def test_pipeline_writes_every_output(smoke_runs):
     trials = pl.read_parquet(run / "report" / "trials.parquet")
     # 7 planners × 2 conditions × 1 problem × 1 repeat, every one with a status
     assert trials.height == 14 and trials["status"].is_in(["EXACT", "TIMEOUT"]).all()
-    assert set(trials["planner"]) == {"ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect"}
+    assert set(trials["planner"]) == {"ERTC-HD", "ERTC-HD-query", "ERTC-line", "ERTC-RRTC", "GMR-RRT",
+                                      "RRT-Connect", "OMPL-RRTConnect"}
     # a solved trial's path passed the independent re-check
     assert trials.filter(pl.col("solved"))["path_valid"].all()
     for sub in ("demonstrations/box_place-rgb", "feature/box_place-mocap", "experiences/box_place-rgb",
