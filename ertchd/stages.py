@@ -168,7 +168,7 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
     db, result = build_human_database(task, channel, mean, n=n, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     db.save(out / "database.parquet")
-    save_gmr(fit_gmr(db), out / "gmr.npz")
+    save_gmr(fit_gmr(db), out / "gmr.npz", task=str(db.tasks[0]))
     (out / "generation.json").write_text(json.dumps({"summary": result.summary(), "draws": result.draws,
                                                      "rejections": result.rejections}, indent=1))
     write_experience_recordings(build_scene(task, 0), db.paths, out / "recordings",

@@ -672,3 +672,126 @@ def test_tracks_tables_refuse_coordinates_out_of_range(tmp_path):
     with pytest.raises(DemoDataError, match=r"y = -1000000000\.0 m of wrist at t = 0\.0666"):
         write_tracks(df, tmp_path / "t.parquet")
     assert not (tmp_path / "t.parquet").exists()
+
+
+# ------------------------------------------------------------------------------ `ertchd plan`
+@pytest.fixture(scope="module")
+def box_query(tmp_path_factory):
+    """A tiny ERTC-HD database and GMR model of box_place and the nominal problem of slot 3."""
+    from ertchd.experience import build_human_database, fit_gmr, resample_path, save_gmr
+    from ertchd.tasks import make_problem, task_frame
+
+    root = tmp_path_factory.mktemp("plan-bad")
+    feature = resample_path(task_frame("box_place").outline(3), 101)
+    db, _ = build_human_database("box_place", "mocap", feature, n=6, seed=0)
+    (root / "db").mkdir()
+    db.save(root / "db" / "database.parquet")
+    gmr = fit_gmr(db, n_components=2)
+    save_gmr(gmr, root / "gmr.npz", task="box_place")
+    problem = make_problem("box_place", 3, np.zeros(3), "condition2", 0, 3)
+    return {"root": root, "db": root / "db" / "database.parquet", "gmr": gmr,
+            "gmr_file": root / "gmr.npz", "problem": problem}
+
+
+def _q6(q) -> str:
+    return " ".join(f"{x:.17g}" for x in q)
+
+
+def _gmr_file(box_query, tmp: Path, task: str | None = "box_place", **change) -> Path:
+    from ertchd.experience import save_gmr
+    from ertchd.planners import GaussianMixtureRegression
+
+    g = box_query["gmr"]
+    bad = GaussianMixtureRegression(n_components=g.n_components)
+    bad.weights_, bad.means_, bad.covariances_ = g.weights_.copy(), g.means_.copy(), g.covariances_.copy()
+    for name, fn in change.items():
+        fn(getattr(bad, name))
+    save_gmr(bad, tmp / "bad-gmr.npz", task=task)
+    return tmp / "bad-gmr.npz"
+
+
+def _nan(a):
+    a[0, 1] = np.nan
+
+
+def _singular(a):
+    a[1] = 0.0
+
+
+PLAN_CASES = [
+    (lambda bq, tmp: ("--start", _q6(np.r_[3.14 + 1e-9, bq["problem"].start[1:]])),
+     ("start: joint 1 = 3.140000001 rad is outside its limits [-3.14, 3.14]",)),
+    (lambda bq, tmp: ("--goal", _q6(np.r_[bq["problem"].goal[:4], -2.56 - 1e-12, 0.0])),
+     ("goal: joint 5 = -2.560000000001 rad is outside",)),
+    (lambda bq, tmp: ("--database", bq["db"].parent), ("is a folder", "database.parquet")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", bq["root"]), ("is a folder", "gmr.npz")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _gmr_file(bq, tmp, means_=_nan)),
+     ("not a usable GMR model", "NaN", "fit it again")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _gmr_file(bq, tmp, covariances_=_singular)),
+     ("covariance 1 is singular",)),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _gmr_file(bq, tmp, task="shelf_pick")),
+     ("is the GMR model of shelf_pick, not box_place", "built for box_place")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _write(tmp / "g.npz", {})),
+     ("is not a GMR model written by save_gmr",)),
+]
+
+
+@pytest.mark.parametrize(("make_args", "needles"), PLAN_CASES)
+def test_plan_refuses_bad_queries_before_planning(make_args, needles, box_query, tmp_path):
+    p = box_query["problem"]
+    args = {"--start": _q6(p.start), "--goal": _q6(p.goal), "--database": box_query["db"]}
+    extra = make_args(box_query, tmp_path)
+    args.update(dict(zip(extra[::2], extra[1::2], strict=True)))
+    out = tmp_path / "q"
+    res = _invoke("plan", "--scene", "box_place", "--target", "3", "--out", out,
+                  *[x for kv in args.items() for x in kv])
+    _assert_refused(res, 2, *needles)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("out", [".", "..", "sub/.."])
+def test_plan_refuses_to_replace_the_current_folder(out, box_query, tmp_path, monkeypatch):
+    here = tmp_path / "work"
+    (here / "sub").mkdir(parents=True)
+    monkeypatch.chdir(here)
+    p = box_query["problem"]
+    before = _snapshot(tmp_path)
+    res = _invoke("plan", "--scene", "box_place", "--target", "3", "--database", box_query["db"],
+                  "--start", _q6(p.start), "--goal", _q6(p.goal), "--out", out, "--force")
+    _assert_refused(res, 2, f"output folder {out} is", "the folder you work in", "choose a new folder")
+    assert _snapshot(tmp_path) == before
+
+
+def test_plan_refuses_an_out_holding_its_own_input(box_query, tmp_path):
+    from ertchd.bench import PlanQueryError, plan_query
+
+    p = box_query["problem"]
+    with pytest.raises(PlanQueryError, match="holds the input"):
+        plan_query("box_place", p.start, p.goal, target=3, database=box_query["db"],
+                   out=box_query["db"].parent, force=True)
+    assert box_query["db"].exists()
+
+
+def test_plan_start_equal_to_goal_is_the_trivial_path(box_query, tmp_path):
+    from ertchd.bench import plan_query
+
+    p = box_query["problem"]
+    res = plan_query("box_place", p.start, p.start.copy(), target=3, database=box_query["db"],
+                     out=tmp_path / "q")
+    assert res.status == "solved" and res.record["planner_status"] == "exact"
+    assert res.path.shape == (2, 6) and np.array_equal(res.path[0], p.start)
+    assert res.record["path"]["length_rad"] == 0.0 and res.record["auditor"]["valid"]
+
+
+def test_gmr_models_record_their_task_and_old_ones_still_load(box_query, tmp_path):
+    from ertchd.experience import load_gmr
+
+    assert load_gmr(box_query["gmr_file"], task="box_place").fitted
+    with pytest.raises(ValueError, match="GMR model of box_place, not hook_hang"):
+        load_gmr(box_query["gmr_file"], task="hook_hang")
+    g = box_query["gmr"]
+    old = tmp_path / "old.npz"  # written before the task was recorded
+    np.savez(old, weights=g.weights_, means=g.means_, covariances=g.covariances_,
+             n_components=g.n_components, seed=g.seed)
+    back = load_gmr(old, task="hook_hang")  # the task is unknown: accepted
+    np.testing.assert_array_equal(back.covariances_, g.covariances_)

@@ -176,7 +176,7 @@ class TrialExecutor:
         if name == "GMR-RRT":
             key = f"{task}/{CHANNEL_OF_CONDITION[condition]}"
             path = self.context.gmr_models.get(key)
-            gmr = self._memo(("gmr", key), lambda: load_gmr(path) if path else fit_gmr(
+            gmr = self._memo(("gmr", key), lambda: load_gmr(path, task=task) if path else fit_gmr(
                 self._human(task, condition), self.context.gmr_components))
             return GMRRRT(gmr, name=name)
         if name == "RRT-Connect":

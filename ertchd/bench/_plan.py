@@ -165,11 +165,22 @@ def resolve_scene(scene: Any) -> Any:
         raise PlanQueryError(str(exc)) from None
 
 
+def _distinct_digits(x: float, *others: float) -> str:
+    """``x`` with the fewest significant digits (at least 6, ``:g``'s) that tell it apart from
+    each of ``others``: a start 1e-9 past a limit of 3.14 reads 3.140000001, not 3.14."""
+    for digits in range(6, 18):
+        text = f"{x:.{digits}g}"
+        if all(text != f"{o:.{digits}g}" for o in others if o != x):
+            return text
+    return repr(float(x))
+
+
 def _check_joints(q: np.ndarray, what: str) -> None:
     for j, (x, (lo, hi)) in enumerate(zip(q, JOINT_LIMITS, strict=True)):
         if not lo <= x <= hi:
-            raise PlanQueryError(f"{what}: joint {j + 1} = {x:g} rad is outside its limits "
-                                 f"[{lo:g}, {hi:g}]; give angles in rad within the limits")
+            raise PlanQueryError(f"{what}: joint {j + 1} = {_distinct_digits(x, lo, hi)} rad is "
+                                 f"outside its limits [{lo:g}, {hi:g}]; give angles in rad within "
+                                 "the limits")
 
 
 def _contacts_text(world: Any, q: np.ndarray) -> str:
@@ -207,7 +218,21 @@ def _goal_from_pose(world: Any, pose5: np.ndarray, start: np.ndarray,
     return goal, int(branch_labels(goal))
 
 
-def _prepare_out(out: Path, force: bool) -> None:
+def _prepare_out(out: Path, force: bool, inputs: Sequence[Any] = ()) -> None:
+    """``out`` can become the query's folder: not a file, new or empty (``force``: replaced),
+    in a writable folder, and not a folder that replacing would lose (the current folder or one
+    above it, or one holding an input of the query)."""
+    here = Path.cwd().resolve()
+    where = out.resolve()
+    if where == here or where in here.parents:
+        what = "the current folder" if where == here else f"a folder above the current one ({here})"
+        raise PlanQueryError(f"output folder {out} is {what}: the query replaces its output folder "
+                             "as a whole, which would delete the folder you work in; choose a new "
+                             "folder, e.g. --out plan-1")
+    for given in inputs:
+        if given is not None and Path(given).resolve().is_relative_to(where):
+            raise PlanQueryError(f"output folder {out} holds the input {given}, which replacing it "
+                                 "would delete; choose a new folder")
     if out.exists() and not out.is_dir():
         raise PlanQueryError(f"output folder {out} is a file; choose a folder")
     if out.is_dir() and any(out.iterdir()) and not force:
@@ -227,6 +252,9 @@ def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, A
                 "ERTC-RRTC": "ERTC-RRTC's RRT-Connect database (a run's rrtc-experiences stage)"}
         raise PlanQueryError(f"{planner} needs a database: give {kind[planner]}")
     p = Path(path)
+    if p.is_dir():
+        raise PlanQueryError(f"database {p} is a folder; give the experience database file in it "
+                             f"(e.g. {p / 'database.parquet'}, written by `ertchd experiences`)")
     try:
         db = ExperienceDatabase.load(p)
     except FileNotFoundError:
@@ -267,12 +295,15 @@ def _make_planner(name: str, database: Any, gmr: Any, task: str,
             raise PlanQueryError("GMR-RRT needs its mixture model: give --gmr gmr.npz (written by "
                                  "`ertchd experiences` beside database.parquet)")
         p = Path(gmr)
+        if p.is_dir():
+            raise PlanQueryError(f"GMR model {p} is a folder; give the model file in it (e.g. "
+                                 f"{p / 'gmr.npz'}, written by `ertchd experiences`)")
         if not p.is_file():
             raise PlanQueryError(f"GMR model {p} does not exist; give gmr.npz from `ertchd experiences`")
         try:
-            model = load_gmr(p)
+            model = load_gmr(p, task=task)
         except ValueError as exc:
-            raise PlanQueryError(f"GMR model unreadable: {exc}") from None
+            raise PlanQueryError(str(exc)) from None
         return GMRRRT(model, name=name), {"path": str(p), "sha256": file_digest(p), "kind": "gmr"}
     if name == "RRT-Connect":
         return RRTConnect(name=name), None
@@ -504,7 +535,8 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     planner_obj, source = _make_planner(str(planner), database, gmr, tdef.name, notes)
     target, limit = _check_settings(tdef, target, time_limit, seed)
     cap = _check_cap(planner_obj, max_iterations)
-    _prepare_out(out, force)
+    _prepare_out(out, force, (database, gmr, scene if isinstance(scene, str | os.PathLike)
+                              and tdef.scene is not None else None))
     q_start, q_goal, pose5 = _parse_endpoints(start, goal, goal_pose)
 
     spec = tdef.build(target)

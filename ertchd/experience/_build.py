@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -256,22 +257,83 @@ def fit_gmr(db: ExperienceDatabase, n_components: int = 8, seed: int = 0):
     return GaussianMixtureRegression(n_components=n_components, seed=seed).fit(db.paths)
 
 
-def save_gmr(gmr, path) -> None:
-    """Write a fitted GMR's mixture (weights (K,), means (K, 1+n), covariances (K, 1+n, 1+n))
-    to an ``.npz`` file atomically."""
+def save_gmr(gmr: GaussianMixtureRegression, path: str | os.PathLike[str], *,
+             task: str | None = None) -> None:
+    """Write a fitted GMR's mixture to an ``.npz`` file atomically.
+
+    Parameters
+    ----------
+    gmr : GaussianMixtureRegression
+        Fitted: weights (K,), means (K, 1+n), covariances (K, 1+n, 1+n).
+    path : path
+    task : str, optional
+        The task whose experiences it was fitted to, recorded so that :func:`load_gmr` can
+        refuse the model for another task's query.
+    """
     if not gmr.fitted:
         raise ValueError("the GMR is not fitted")
+    extra = {} if task is None else {"task": np.array(str(task))}
     with atomic_path(path, keep_suffix=True) as tmp:
         np.savez(tmp, weights=gmr.weights_, means=gmr.means_, covariances=gmr.covariances_,
-                 n_components=gmr.n_components, seed=gmr.seed)
+                 n_components=gmr.n_components, seed=gmr.seed, **extra)
 
 
-def load_gmr(path):
-    """A :class:`~ertchd.planners.GaussianMixtureRegression` from :func:`save_gmr`'s file."""
+def _check_mixture(weights: np.ndarray, means: np.ndarray, covariances: np.ndarray) -> str | None:
+    """Why a mixture cannot be sampled or conditioned (None: it can): shapes, finite values,
+    weights that are a distribution, covariances symmetric positive definite."""
+    if weights.ndim != 1 or means.ndim != 2 or covariances.ndim != 3 or len(weights) < 1 \
+            or means.shape[0] != len(weights) or means.shape[1] < 2 \
+            or covariances.shape != (len(weights), means.shape[1], means.shape[1]):
+        return (f"inconsistent shapes: weights {weights.shape}, means {means.shape}, "
+                f"covariances {covariances.shape}; expected (K,), (K, d), (K, d, d)")
+    for name, arr in (("weights", weights), ("means", means), ("covariances", covariances)):
+        if not np.issubdtype(arr.dtype, np.floating) or not np.all(np.isfinite(arr)):
+            return f"{name} hold NaN, infinite or non-numeric values"
+    if np.any(weights < 0) or not np.isclose(weights.sum(), 1.0, atol=1e-6):
+        return f"the weights are not a distribution (min {weights.min():.3g}, sum {weights.sum():.6g})"
+    if not np.allclose(covariances, np.swapaxes(covariances, 1, 2), rtol=1e-9, atol=1e-12):
+        return "a covariance matrix is not symmetric"
+    for k, cov in enumerate(covariances):
+        try:
+            np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            return f"covariance {k} is singular or not positive definite"
+    return None
+
+
+def load_gmr(path: str | os.PathLike[str], task: str | None = None) -> GaussianMixtureRegression:
+    """A :class:`~ertchd.planners.GaussianMixtureRegression` from :func:`save_gmr`'s file, checked.
+
+    Parameters
+    ----------
+    path : path
+    task : str, optional
+        The task the model is for: a model that records another task is refused (files
+        written before the task was recorded load with the task unknown).
+
+    Raises
+    ------
+    ValueError
+        One line naming ``path``: not such a file, a mixture that cannot be used (NaN,
+        inconsistent shapes, weights that are not a distribution, singular or non-symmetric
+        covariances), or a model of another task.
+    """
     try:
         with np.load(path) as z:
             gmr = GaussianMixtureRegression(n_components=int(z["n_components"]), seed=int(z["seed"]))
-            gmr.weights_, gmr.means_, gmr.covariances_ = z["weights"], z["means"], z["covariances"]
-    except (OSError, KeyError, ValueError) as exc:
-        raise ValueError(f"{path} is not a GMR model written by save_gmr: {exc}") from exc
+            weights, means, covs = (np.asarray(z[k]) for k in ("weights", "means", "covariances"))
+            recorded = str(z["task"]) if "task" in z.files else None
+    except (OSError, KeyError, ValueError, TypeError, EOFError) as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ValueError(f"{path} is not a GMR model written by save_gmr: {reason}") from exc
+    problem = _check_mixture(weights, means, covs)
+    if problem is None and gmr.n_components != len(weights):
+        problem = f"n_components = {gmr.n_components}, but it holds {len(weights)} components"
+    if problem is not None:
+        raise ValueError(f"{path} is not a usable GMR model: {problem}; fit it again with "
+                         "`ertchd experiences`")
+    if task is not None and recorded is not None and recorded != task:
+        raise ValueError(f"{path} is the GMR model of {recorded}, not {task}; give the gmr.npz "
+                         f"built for {task}")
+    gmr.weights_, gmr.means_, gmr.covariances_ = (a.astype(float) for a in (weights, means, covs))
     return gmr

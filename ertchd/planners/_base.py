@@ -8,16 +8,18 @@ loop; the time limit, input checks and re-checks live around it (``SimpleSetup``
 2. wrap the problem's checkers in a `CountingChecker` (every call counted);
 3. check start and goal (shape, finite, inside the joint limits, valid); a bad one ends the
    query with ``PlanStatus.INVALID_INPUT`` and a message naming it;
-4. call the planner's core ``_solve(problem, checker, rng, deadline)`` with
+4. a start equal to the goal (within `SAME_CONFIGURATION_TOL` in every joint) is solved by the
+   trivial path ``[start, goal]`` (``PlanStatus.EXACT``, ``info["trivial"]``) without the core;
+5. otherwise call the planner's core ``_solve(problem, checker, rng, deadline)`` with
    ``rng = np.random.default_rng(seed)`` (and ``max_iterations=`` when the caller caps the
    iterations, for planners with ``counts_iterations``); it returns an `Outcome` (status,
    path, tree sizes, iterations, message, info) and must not pass the deadline by more than
    one growth step;
-5. stop the clock (minus the core's ``bookkeeping_time``: work that is not planning, e.g.
+6. stop the clock (minus the core's ``bookkeeping_time``: work that is not planning, e.g.
    reading OMPL's planner data);
-6. re-check a returned path with `validate_path` and the problem's re-check checkers (the
+7. re-check a returned path with `validate_path` and the problem's re-check checkers (the
    planning ones when none are given), timed separately;
-7. assemble the `PlanResult`.
+8. assemble the `PlanResult`.
 
 A planner subclasses `Planner`, sets ``name`` and writes only ``_solve``.
 
@@ -94,6 +96,15 @@ def _endpoint_error(space: JointSpace, q: NDArray[np.float64], what: str,
     return None
 
 
+SAME_CONFIGURATION_TOL = 1e-9
+"""Start and goal closer than this in every joint (rad) are the same configuration: `Planner.solve`
+returns the trivial path (``validate_path``'s endpoint tolerance)."""
+
+
+def _same_configuration(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    return bool(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float))) <= SAME_CONFIGURATION_TOL)
+
+
 def input_error(problem: Problem, checker: CountingChecker) -> str | None:
     """Why the problem's start/goal are unusable, or None when both are fine (start first)."""
     if not isinstance(problem.space, JointSpace):
@@ -156,6 +167,12 @@ class Planner(abc.ABC):
         msg = input_error(problem, checker)
         if msg is not None:
             out = Outcome(PlanStatus.INVALID_INPUT, message=msg)
+        elif _same_configuration(problem.start, problem.goal):
+            # Nothing to plan: a planner's search would still return a detour (ERTC maps a whole
+            # experience onto it), so the answer is the trivial path, checked like any other.
+            out = Outcome(PlanStatus.EXACT, path=np.stack([problem.start, problem.goal]).astype(float),
+                          message="start equals goal: the path is the start itself",
+                          info={"trivial": True})
         else:
             rng = np.random.default_rng(seed)
             if cap is None:
