@@ -795,3 +795,73 @@ def test_gmr_models_record_their_task_and_old_ones_still_load(box_query, tmp_pat
              n_components=g.n_components, seed=g.seed)
     back = load_gmr(old, task="hook_hang")  # the task is unknown: accepted
     np.testing.assert_array_equal(back.covariances_, g.covariances_)
+
+
+# ------------------------------------------------------------------------------- scene files
+SHELF_WIDE = ROOT / "datasets" / "scenes" / "shelf_wide.json"
+
+
+def _scene_edit(edit):
+    def make(tmp: Path) -> Path:
+        d = json.loads(SHELF_WIDE.read_text())
+        edit(d)
+        p = tmp / "scene.json"
+        p.write_text(json.dumps(d))
+        return p
+    return make
+
+
+def _raw_scene(text: str):
+    def make(tmp: Path) -> Path:
+        p = tmp / "scene.json"
+        p.write_text(text)
+        return p
+    return make
+
+
+SCENE_CASES = [
+    (_scene_edit(lambda d: d["shapes"][1].update(name=3)), ("shapes[1].name", "valid string", "got 3")),
+    (_scene_edit(lambda d: d.update(meta="oops")), ("meta", "valid dictionary", "'oops'", "JSON object")),
+    (_raw_scene("[" * 200_000 + "]" * 200_000), ("nested too deeply",)),
+    (_scene_edit(lambda d: d.update(meta={"notes": json.loads("[" * 100 + "]" * 100)})),
+     ("meta: nested more than 32 levels",)),
+    (_scene_edit(lambda d: d["shapes"][1].update(movable="false")),
+     ("shapes[1] 'shelf_side_r'.movable", "got 'false'", "true or false, without quotes")),
+    (_scene_edit(lambda d: d["shapes"][1].update(tags="lined_up")),
+     ("shapes[1] 'shelf_side_r'.tags", "valid list", "[\"lined_up\"]")),
+    (_scene_edit(lambda d: d["shapes"][1].update(size=[1e9, 0.1, 0.1])),
+     ("size[0] = 1000000000.0 is out of range", "[0.0001, 40] m")),
+    (_scene_edit(lambda d: d["shapes"][2].update(position=[0.0, 0.0, -1e6])),
+     ("position[2] = -1000000.0 is out of range", "±20 m")),
+    (_scene_edit(lambda d: d.update(offset=[0.0, 0.0, 1e300])), ("offset[2]", "±20 m")),
+    (_scene_edit(lambda d: d["shapes"][1].update(moveable=False)),
+     ("unknown field shapes[1] 'shelf_side_r'.moveable", "spelling")),
+    (_scene_edit(lambda d: d["held_object"]["shapes"][0].update(size="big")),
+     ("held_object.shapes[0]", ".size", "'big'")),
+]
+
+
+@pytest.mark.parametrize(("make", "needles"), SCENE_CASES)
+def test_scene_files_go_through_a_strict_schema(make, needles, tmp_path):
+    from ertchd.tasks import load_scene_file
+    from ertchd.world import SceneSpecError
+
+    scene = make(tmp_path)
+    with pytest.raises(SceneSpecError) as info:
+        load_scene_file(scene, check=False)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(f"{scene}: scene spec")
+    for n in needles:
+        assert n in msg, (n, msg)
+    # the same one line from the command, before anything is planned
+    res = _invoke("plan", "--scene", scene, "--planner", "RRT-Connect", "--start", "0 0 0 0 0 0",
+                  "--goal", "0 0 0 0 0 0", "--out", tmp_path / "q")
+    _assert_refused(res, 2, needles[0])
+    assert not (tmp_path / "q").exists()
+
+
+def test_shape_tags_given_as_a_string_are_refused_in_code_too():
+    from ertchd.world import SceneSpecError, box
+
+    with pytest.raises(SceneSpecError, match="tags must be a list of strings, got 'lined_up'"):
+        box("b", (0.1, 0.1, 0.1), (0.5, 0.0, 0.3), tags="lined_up")

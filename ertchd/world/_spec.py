@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from ertchd.world._scene_schema import check_scene_dict
+
 SPEC_VERSION = 1
 
 
@@ -82,6 +84,9 @@ class Shape:
             raise SceneSpecError(f"shape {self.name!r}: quaternion_xyzw is not unit length")
         object.__setattr__(self, "quaternion_xyzw", tuple(float(x) for x in q))
         object.__setattr__(self, "rgba", spec_vector(self.rgba, 4, f"shape {self.name!r} rgba"))
+        if isinstance(self.tags, str):  # tuple("lined_up") would be its letters
+            raise SceneSpecError(f"shape {self.name!r}: tags must be a list of strings, got "
+                                 f"{self.tags!r}")
         object.__setattr__(self, "tags", tuple(self.tags))
         dims = self.size[:3] if self.kind == "box" else self.size[:2]
         if min(dims) <= 0:
@@ -183,26 +188,37 @@ class SceneSpec:
 
     @staticmethod
     def from_dict(d: dict[str, Any]) -> SceneSpec:
+        """The scene of a scene file's JSON object, checked against the schema
+        (:mod:`ertchd.world._scene_schema`: strict types, bounded sizes and positions).
+
+        Raises
+        ------
+        SceneSpecError
+            One line naming the first bad field's path and the fix.
+        """
         if not isinstance(d, dict):
             raise SceneSpecError("scene spec must be a JSON object")
         if d.get("spec_version") != SPEC_VERSION:
             raise SceneSpecError(f"scene spec_version {d.get('spec_version')!r} is not "
                                  f"{SPEC_VERSION}; regenerate the scene with this ertchd")
         try:
-            shapes = tuple(Shape(**s) for s in d["shapes"])
-            held = d.get("held_object")
-            held_obj = (HeldObject(held["name"], tuple(Shape(**s) for s in held["shapes"]))
-                        if held else None)
-            return SceneSpec(d["name"], d["task"], shapes, held_obj, tuple(d.get("offset",
-                             (0, 0, 0))), d.get("variant", "full"), dict(d.get("meta", {})))
-        except KeyError as exc:
-            raise SceneSpecError(f"scene spec is missing the field {exc.args[0]!r}") from exc
-        except TypeError as exc:
-            raise SceneSpecError(f"scene spec has a malformed shape: {exc}") from exc
+            m = check_scene_dict(d)
+        except ValueError as exc:
+            raise SceneSpecError(str(exc)) from None
+        shapes = tuple(Shape(**s.model_dump()) for s in m.shapes)
+        held = m.held_object
+        held_obj = (HeldObject(held.name, tuple(Shape(**s.model_dump()) for s in held.shapes))
+                    if held else None)
+        return SceneSpec(m.name, m.task, shapes, held_obj, m.offset, m.variant, dict(m.meta))
 
     @staticmethod
     def from_json(text: str) -> SceneSpec:
         try:
-            return SceneSpec.from_dict(json.loads(text))
+            d = json.loads(text)
         except json.JSONDecodeError as exc:
             raise SceneSpecError(f"scene spec is not valid JSON: {exc}") from exc
+        except RecursionError:
+            raise SceneSpecError("scene spec is nested too deeply to read (lists or objects "
+                                 "inside each other hundreds of levels deep); a scene file is "
+                                 "a few levels deep: write it with SceneSpec.to_json") from None
+        return SceneSpec.from_dict(d)
