@@ -16,15 +16,17 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import tempfile
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_path", "atomic_write_json", "atomic_write_text", "file_digest", "is_temp_name",
-           "remove_temps", "replace_folder", "temp_sibling"]
+__all__ = ["FolderListing", "atomic_path", "atomic_write_json", "atomic_write_text", "file_digest",
+           "file_kind", "is_temp_name", "list_folder", "remove_temps", "replace_folder", "temp_sibling"]
 
 
 def _umask() -> int:
@@ -156,3 +158,58 @@ def remove_temps(folder: str | os.PathLike[str]) -> list[Path]:
                 p.unlink()
                 removed.append(p)
     return removed
+
+
+_KINDS = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"))
+
+
+def file_kind(mode: int) -> str:
+    """What an ``lstat`` mode is, in words: "a file", "a folder", "a FIFO", "a symbolic link"..."""
+    if stat.S_ISREG(mode):
+        return "a file"
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    return next((text for test, text in _KINDS if test(mode)), "not a regular file")
+
+
+@dataclass
+class FolderListing:
+    """Everything below a folder, from :func:`list_folder`.
+
+    Attributes
+    ----------
+    files : list of str
+        Relative POSIX paths of the regular files, sorted.
+    others : dict
+        Relative path -> what it is ("a FIFO", "a symbolic link", ...) of every entry that is
+        neither a regular file nor a folder; nothing of these was opened or followed.
+    """
+
+    files: list[str] = field(default_factory=list)
+    others: dict[str, str] = field(default_factory=dict)
+
+
+def list_folder(root: str | os.PathLike[str]) -> FolderListing:
+    """Every entry below ``root`` by ``lstat``: regular files, and everything else by kind.
+
+    Nothing is opened and no symbolic link is followed, so a FIFO, a device or a link to one
+    cannot make a reader hang, and a link cannot lead the walk outside ``root``.
+    """
+    root = Path(root)
+    out = FolderListing()
+    stack = [Path()]
+    while stack:
+        rel = stack.pop()
+        with os.scandir(root / rel) as entries:
+            for entry in entries:
+                sub = rel / entry.name
+                mode = entry.stat(follow_symlinks=False).st_mode
+                if stat.S_ISDIR(mode):
+                    stack.append(sub)
+                elif stat.S_ISREG(mode):
+                    out.files.append(sub.as_posix())
+                else:
+                    out.others[sub.as_posix()] = file_kind(mode)
+    out.files.sort()
+    return out

@@ -12,18 +12,21 @@ import dataclasses
 import json
 import os
 import shutil
+import stat
 from pathlib import Path
 from typing import Any
 
-from ertchd._io import atomic_write_json
+from ertchd._io import atomic_write_json, file_kind, list_folder
 from flows._refs import output_files, sha256_path
-from flows._rundir import RUN_MARKER, RunFolderError, RunMarker
+from flows._rundir import LOCK_NAME, RUN_MARKER, RunFolderError, RunMarker
 
 OUTPUTS_NAME = "outputs.json"
 """Every stage's output (path + SHA-256), the files of the run folder and their SHA-256."""
 SMALL_FILE_BYTES = 16 << 20
 """Files up to this size are copied into run folders when the file system cannot reflink;
 larger ones are hard-linked and made read-only (store and run share the inode)."""
+MAX_MANIFEST_BYTES = 256 << 20
+"""Largest ``outputs.json`` :func:`verify_run` reads (the paper profile's is a few MB)."""
 _FICLONE = 0x40049409  # ioctl FICLONE (Linux): share the blocks, copy on write
 
 
@@ -73,8 +76,55 @@ def place_file(src: Path, dst: Path) -> str:
 
 
 # ----------------------------------------------------------------------------- verification
+def _read_manifest(run_dir: Path) -> dict[str, Any]:
+    """``outputs.json`` of ``run_dir`` as a dict with ``outputs`` (and ``files`` when listed),
+    checked for shape; never opens anything but a regular file."""
+    path = run_dir / OUTPUTS_NAME
+    try:
+        st = path.lstat()
+    except FileNotFoundError:
+        raise RunFolderError(f"{run_dir} has no {OUTPUTS_NAME}: not a finished ertchd run") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise RunFolderError(f"{path} is {file_kind(st.st_mode)}, not a file; a run writes "
+                             f"{OUTPUTS_NAME} as a regular file: rerun the same command")
+    if st.st_size > MAX_MANIFEST_BYTES:
+        raise RunFolderError(f"{path} is {st.st_size} bytes, more than a run writes "
+                             f"({MAX_MANIFEST_BYTES >> 20} MiB); rerun the same command")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except RecursionError:
+        raise RunFolderError(f"{path} is corrupt (nested too deeply); rerun the same command "
+                             "to write it again") from None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise RunFolderError(f"{path} is corrupt ({exc}); rerun the same command") from None
+    outputs = doc.get("outputs") if isinstance(doc, dict) else None
+    if not isinstance(outputs, dict):
+        raise RunFolderError(f"{path} is corrupt (no 'outputs' object); rerun the same command")
+    files = doc.get("files")
+    if "files" in doc:
+        if not isinstance(files, dict) or not all(
+                isinstance(k, str) and isinstance(v, str) for k, v in files.items()):
+            raise RunFolderError(f"{path} is corrupt ('files' is not an object of path: SHA-256); "
+                                 "rerun the same command")
+        if not files:
+            raise RunFolderError(f"{path}: the manifest lists no files, so nothing can be "
+                                 "checked; rerun the same command to write it again")
+        outside = next((k for k in files if Path(k).is_absolute() or ".." in Path(k).parts
+                        or k in ("", ".")), None)
+        if outside is not None:
+            raise RunFolderError(f"{path} is corrupt (it lists {outside!r}, not a path inside the "
+                                 "run folder); rerun the same command")
+    return doc
+
+
 def verify_run(run_dir: str | os.PathLike) -> tuple[int, list[str]]:
-    """Check a run folder against its ``outputs.json``.
+    """Check a whole run folder against its ``outputs.json``.
+
+    Every file listed must be there as a regular file with its SHA-256; every regular file of
+    the folder must be listed (besides ``outputs.json`` and the run's marker and lock), so a
+    file added later (a forged trial part that would change the statistics) is found; an entry
+    that is not a regular file (a FIFO, a device, a symbolic link) is reported without being
+    opened or followed.
 
     Parameters
     ----------
@@ -85,39 +135,46 @@ def verify_run(run_dir: str | os.PathLike) -> tuple[int, list[str]]:
     n_checked : int
         Files (or, for an ``outputs.json`` without a file list, stage outputs) checked.
     problems : list of str
-        One line per missing or changed file; empty when the folder is intact.
+        One line per missing, changed, extra or irregular entry; empty when the folder is
+        intact.
 
     Raises
     ------
     RunFolderError
-        Not a folder, or no readable ``outputs.json``.
+        Not a folder, or no readable ``outputs.json``: missing, not a regular file, corrupt
+        (not JSON, nested too deeply, an entry outside the folder), or one that lists no files.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise RunFolderError(f"{run_dir} is not a folder")
-    path = run_dir / OUTPUTS_NAME
-    try:
-        doc = json.loads(path.read_text())
-        outputs = doc["outputs"]
-    except FileNotFoundError:
-        raise RunFolderError(f"{run_dir} has no {OUTPUTS_NAME}: not a finished ertchd run") from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise RunFolderError(f"{path} is corrupt ({exc})") from None
-    problems: list[str] = []
+    doc = _read_manifest(run_dir)
+    listing = list_folder(run_dir)
+    problems = [f"not a regular file: {rel} ({kind}; a run writes only regular files)"
+                for rel, kind in sorted(listing.others.items())]
+    irregular = set(listing.others)
+    present = set(listing.files)
     files = doc.get("files")
-    if isinstance(files, dict):
+    if files is not None:
         for rel, digest in sorted(files.items()):
-            f = run_dir / rel
-            if not f.is_file():
+            key = Path(rel).as_posix()
+            if key in irregular:
+                continue  # reported above
+            if key not in present:
                 problems.append(f"missing: {rel}")
-            elif sha256_path(f) != digest:
+            elif sha256_path(run_dir / key) != digest:
                 problems.append(f"changed: {rel} (SHA-256 differs from {OUTPUTS_NAME})")
+        listed = {Path(rel).as_posix() for rel in files} | {OUTPUTS_NAME, RUN_MARKER, LOCK_NAME}
+        problems += [f"extra: {rel} (not listed in {OUTPUTS_NAME}; remove it or rerun the run)"
+                     for rel in sorted(present - listed)]
         return len(files), problems
+    outputs = doc["outputs"]
     for name, ref in sorted(outputs.items()):  # outputs.json written before the file list existed
         target = run_dir / name
+        if any(k == name or k.startswith(f"{name}/") for k in irregular):
+            continue
         if not target.exists():
             problems.append(f"missing: {name}")
-        elif sha256_path(target) != ref.get("sha256"):
+        elif sha256_path(target) != (ref.get("sha256") if isinstance(ref, dict) else None):
             problems.append(f"changed: {name} (SHA-256 differs from {OUTPUTS_NAME})")
     return len(outputs), problems
 

@@ -342,6 +342,80 @@ def test_republishing_keeps_files_the_tool_did_not_write(tmp_path):
     assert _snapshot(out) == before
 
 
+def _published_run(tmp_path: Path) -> Path:
+    from ertchd.bench import get_profile
+    from flows._outputs import publish_run
+    from flows._refs import FileRef
+    from flows._rundir import RunLock, open_run_dir
+
+    refs = _fake_store(tmp_path)
+    trials = tmp_path / "store" / "trials"
+    trials.mkdir()
+    pl.DataFrame({"trial": [0, 1], "solved": [True, False]}).write_parquet(trials / "part-0.parquet")
+    refs["trials"] = FileRef.of(trials)
+    out = tmp_path / "run"
+    with RunLock(out):
+        open_run_dir(out, get_profile("tiny").to_dict(), 0)
+        publish_run(out, refs, {})
+    assert _invoke("verify", out).exit_code == 0
+    return out
+
+
+def _forge_trial_part(out: Path) -> None:
+    pl.DataFrame({"trial": [2], "solved": [True]}).write_parquet(out / "trials" / "part-1.parquet")
+
+
+def _manifest(out: Path, change) -> None:
+    doc = json.loads((out / "outputs.json").read_text())
+    change(doc)
+    (out / "outputs.json").write_text(json.dumps(doc))
+
+
+VERIFY_CASES = [  # (damage, exit code, what the first error line says)
+    (_forge_trial_part, 1, "extra: trials/part-1.parquet (not listed in outputs.json"),
+    (lambda out: (out / "notes.txt").write_text("mine"), 1, "extra: notes.txt"),
+    (lambda out: _manifest(out, lambda d: d.update(files={})), 2, "the manifest lists no files"),
+    (lambda out: _manifest(out, lambda d: d["files"].update({"../../etc/passwd": "0" * 64})), 2,
+     "'../../etc/passwd', not a path inside the run folder"),
+    (lambda out: (out / "outputs.json").write_text('{"outputs": ' + "[" * 100_000 + "]" * 100_000 + "}"),
+     2, "nested too deeply"),
+    (lambda out: os.symlink(out / "plans" / "plans.json", out / "plans" / "link.json"), 1,
+     "not a regular file: plans/link.json (a symbolic link"),
+]
+
+
+@pytest.mark.parametrize(("damage", "code", "needle"), VERIFY_CASES)
+def test_verify_checks_the_whole_folder(damage, code, needle, tmp_path):
+    out = _published_run(tmp_path)
+    damage(out)
+    res = _invoke("verify", out)
+    assert res.exit_code == code, res.output
+    assert "Traceback" not in res.output
+    assert needle in res.stderr.splitlines()[0], res.stderr
+
+
+@pytest.mark.parametrize("where", ["report/pipe", "outputs.json"])
+def test_verify_does_not_open_a_fifo(where, tmp_path):
+    import threading
+
+    out = _published_run(tmp_path)
+    (out / where).unlink(missing_ok=True)
+    os.mkfifo(out / where)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(res=_invoke("verify", out)), daemon=True)
+    worker.start()
+    worker.join(20)
+    if worker.is_alive():  # release the blocked reader before failing
+        os.close(os.open(out / where, os.O_WRONLY | os.O_NONBLOCK))
+        worker.join(5)
+        pytest.fail("ertchd verify hangs on a FIFO")
+    res = result["res"]
+    if where == "outputs.json":
+        _assert_refused(res, 2, "outputs.json is a FIFO, not a file")
+    else:
+        assert res.exit_code == 1 and "not a regular file: report/pipe (a FIFO" in res.stderr, res.output
+
+
 # --------------------------------------------------------------------------- import and track
 ARM = ("elbow", "wrist")
 
