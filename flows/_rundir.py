@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ertchd._io import atomic_write_json
+from ertchd._outdir import OutFolderError, check_out_path
 
 RUN_MARKER = ".ertchd-run.json"
 """The run folder's ownership record (profile, seed, files written by ertchd)."""
@@ -122,13 +123,11 @@ def check_run_dir(run_dir: str | os.PathLike, profile: dict[str, Any], seed: int
         ``--out`` is a file, a non-empty folder without a marker (another tool's or an
         older run's files), or the folder of a run with another profile or seed.
     """
-    run_dir = Path(run_dir)
-    if run_dir.exists() and not run_dir.is_dir():
-        raise RunFolderError(f"--out {run_dir} is a file, not a folder; choose a folder for the run")
+    try:  # the rule every command's --out shares (ertchd._outdir); the marker is the run's own
+        run_dir = check_out_path(run_dir)
+    except OutFolderError as exc:
+        raise RunFolderError(str(exc)) from None
     if not run_dir.exists():
-        parent = next((p for p in run_dir.parents if p.exists()), None)
-        if parent is not None and not parent.is_dir():
-            raise RunFolderError(f"--out {run_dir}: {parent} is a file, not a folder")
         return run_dir
     marker = RunMarker.read(run_dir)
     if marker is None:

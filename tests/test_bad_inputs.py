@@ -939,3 +939,102 @@ def test_shape_tags_given_as_a_string_are_refused_in_code_too():
 
     with pytest.raises(SceneSpecError, match="tags must be a list of strings, got 'lined_up'"):
         box("b", (0.1, 0.1, 0.1), (0.5, 0.0, 0.3), tags="lined_up")
+
+
+# ------------------------------------------------------- every command keeps the rule for --out
+@pytest.fixture(scope="module")
+def box_demos(tmp_path_factory):
+    from ertchd.demo import record_demonstrations
+
+    demos = tmp_path_factory.mktemp("out-rule") / "demos"
+    record_demonstrations("box_place", "mocap", demos, trials_per_target=1, seed=3, targets=[0, 5])
+    return demos
+
+
+def _users_folder(tmp: Path, rel: str) -> Path:
+    out = tmp / "mine"
+    (out / rel).parent.mkdir(parents=True, exist_ok=True)
+    (out / rel).write_bytes(b"the user's own file")
+    return out
+
+
+def _demos_cmd(out: Path, *extra: str) -> tuple[str, ...]:
+    return ("demos", "--task", "box_place", "--channel", "mocap", "--trials-per-target", "1",
+            "--target", "0", "--quiet", "--out", str(out), *extra)
+
+
+def _scenes_cmd(out: Path, *extra: str) -> tuple[str, ...]:
+    return ("scenes", "--task", "box_place", "--n-condition1", "1", "--out", str(out), *extra)
+
+
+def _experiences_cmd(demos: Path):
+    def cmd(out: Path, *extra: str) -> tuple[str, ...]:
+        return ("experiences", "--task", "box_place", "--demos", str(demos), "--n", "3", "--out",
+                str(out), *extra)
+    return cmd
+
+
+OUT_RULE_CASES = [  # (command, a user's file in --out, what the refusal says)
+    ("experiences", "recordings/feature.rrd", ("is not empty (recordings)", "`ertchd experiences`",
+                                               "--force")),
+    ("demos", "box_place-t0-r00/take.mp4", ("is not empty (box_place-t0-r00)", "`ertchd demos`")),
+    ("scenes", "scenes/box_place.png", ("is not empty (scenes)", "`ertchd scenes`")),
+]
+
+
+@pytest.mark.parametrize(("command", "users", "needles"), OUT_RULE_CASES)
+def test_commands_refuse_an_out_holding_a_users_files(command, users, needles, box_demos, tmp_path):
+    cmd = {"demos": _demos_cmd, "scenes": _scenes_cmd, "experiences": _experiences_cmd(box_demos)}[command]
+    out = _users_folder(tmp_path, users)
+    before = _snapshot(tmp_path)
+    _assert_refused(_invoke(*cmd(out)), 2, f"--out {out}", *needles)
+    assert _snapshot(tmp_path) == before
+    # another command's folder is refused too
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / ".ertchd-out.json").write_text(json.dumps({"format": "ertchd-out/1", "command": "plan-x",
+                                                        "owned": []}))
+    _assert_refused(_invoke(*cmd(other)), 2, "holds the output of `ertchd plan-x`")
+
+
+def test_experiences_rerun_replaces_only_its_own_files(box_demos, tmp_path):
+    cmd = _experiences_cmd(box_demos)
+    out = tmp_path / "exp"
+    assert _invoke(*cmd(out)).exit_code == 0
+    marker = json.loads((out / ".ertchd-out.json").read_text())
+    assert marker["command"] == "experiences" and "database.parquet" in marker["owned"]
+    first = _snapshot(out)
+    assert _invoke(*cmd(out)).exit_code == 0  # the command's own folder: refreshed
+    (out / "recordings" / "my-notes.txt").write_text("mine")
+    before = _snapshot(out)
+    _assert_refused(_invoke(*cmd(out)), 2, "recordings/my-notes.txt not written by `ertchd experiences`",
+                    "--force")
+    assert _snapshot(out) == before
+    res = _invoke(*cmd(out), "--force")
+    assert res.exit_code == 0, res.output
+    assert (out / "recordings" / "my-notes.txt").read_text() == "mine"  # not in the way: kept
+    assert set(_snapshot(out)) == set(first) | {"recordings/my-notes.txt"}
+
+
+def test_scenes_force_replaces_the_files_it_writes_and_keeps_the_rest(tmp_path):
+    out = _users_folder(tmp_path, "scenes/box_place.png")
+    (out / "notes.txt").write_text("keep")
+    res = _invoke(*_scenes_cmd(out, "--no-render", "--force"))
+    assert res.exit_code == 0, res.output
+    assert (out / "scenes" / "box_place.png").read_bytes() == b"the user's own file"  # not rendered
+    assert (out / "notes.txt").read_text() == "keep"
+    assert (out / "problems" / "box_place_condition2.json").exists()
+    again = _invoke(*_scenes_cmd(out, "--no-render"))  # now the command's folder
+    assert again.exit_code == 0, again.output
+    res = _invoke(*_scenes_cmd(out))  # the PNG it would render is the user's
+    _assert_refused(res, 2, "scenes/box_place.png not written by `ertchd scenes`")
+
+
+def test_demos_rerun_skips_its_demos_and_adopts_an_older_folder(tmp_path):
+    out = tmp_path / "demos"
+    assert _invoke(*_demos_cmd(out)).exit_code == 0
+    res = _invoke(*_demos_cmd(out))
+    assert res.exit_code == 0 and "1 already there" in res.output, res.output
+    (out / ".ertchd-out.json").unlink()  # a folder written before the marker existed
+    res = _invoke(*_demos_cmd(out))
+    assert res.exit_code == 0 and "1 already there" in res.output, res.output

@@ -28,13 +28,15 @@ class TrackBackend(StrEnum):
     mediapipe = "mediapipe"
 
 
-def _check_out_folder(out: Path, hint: str = "--out") -> None:
-    """``out`` may be created as a folder (not a file, not below a file)."""
-    if out.exists() and not out.is_dir():
-        raise CliError(f"{hint} {out} is a file, not a folder; choose a folder")
-    blocker = next((p for p in out.parents if p.exists()), None)
-    if blocker is not None and not blocker.is_dir():
-        raise CliError(f"{hint} {out}: {blocker} is a file, not a folder")
+def _open_out(out: Path, command: str, force: bool, adopt=None):
+    """``out`` checked against every command's rule (:mod:`ertchd._outdir`): new, empty or
+    written by ``command`` before, else refused in one line (``--force`` writes into it)."""
+    from ertchd._outdir import OutFolderError, open_out_folder
+
+    try:
+        return open_out_folder(out, command, force=force, adopt=adopt)
+    except OutFolderError as exc:
+        raise CliError(str(exc)) from None
 
 
 def _check_out_file(out: Path, force: bool) -> None:

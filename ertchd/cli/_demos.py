@@ -17,11 +17,15 @@ from ertchd.cli._common import (
     TrackBackend,
     _check_exists,
     _check_out_file,
-    _check_out_folder,
     _check_task,
+    _open_out,
     _run_dir,
 )
 from ertchd.cli._errors import CliError
+
+EXPERIENCE_OUTPUTS = ("feature.npz", "dmp.npz", "database.parquet", "gmr.npz", "generation.json",
+                      "recordings/")
+"""What `ertchd experiences` writes into its --out (a folder output ends in "/")."""
 
 
 class ImportFormat(StrEnum):
@@ -54,22 +58,36 @@ def demos(
     seed: Annotated[int, typer.Option(min=0, help="The one seed every random choice flows from.")] = 0,
     target: Annotated[list[int] | None, typer.Option(help="Target(s) to record; default all.")] = None,
     quiet: Annotated[bool, typer.Option(help="No per-demo progress lines.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Write into an --out that holds other files "
+                                                        "(the demo folders written are replaced).")]
+    = False,
 ) -> None:
     """Generate the default demonstrations of a task on one channel (one folder per demo)."""
+    from ertchd._outdir import OutFolderError
     from ertchd.demo import DemoDataError, record_demonstrations, tracking_error_table
+    from ertchd.demo._stage import demo_id_for
+    from ertchd.tasks import get_task
 
     _check_task(task)
     out = _run_dir(out, f"demos-{task}-{channel.value}")
-    _check_out_folder(out)
+    folder = _open_out(out, "demos", force, adopt=_demos_written_before(out))
+    targets = target if target else range(get_task(task).n_targets)
+    outputs = ["manifest.json", *(f"{demo_id_for(task, t, r)}/" for t in targets
+                                  for r in range(trials_per_target))]
 
     def progress(done: int, total: int, demo_id: str, status: str) -> None:
+        folder.claim_tree(demo_id)  # a killed command still owns the demos it finished
         if not quiet:
             typer.echo(f"[{done}/{total}] {demo_id} {status}")
 
     try:
+        folder.check_free(outputs)
+        folder.claim(["manifest.json"])
         man = record_demonstrations(task, channel.value, out, trials_per_target=trials_per_target,
                                     seed=seed, targets=target, progress=progress)
         err = tracking_error_table(out).row(-1, named=True) if man.demos else None
+    except OutFolderError as exc:
+        raise CliError(str(exc)) from None
     except (ValueError, DemoDataError) as exc:
         raise typer.BadParameter(str(exc)) from exc
     except OSError as exc:
@@ -82,6 +100,27 @@ def demos(
         typer.echo(f"wrist error vs truth: x {err['x'] * 100:.2f} cm, y {err['y'] * 100:.2f} cm, "
                    f"z {err['z'] * 100:.2f} cm, pitch {err['pitch']:.3f} rad, yaw {err['yaw']:.3f} rad")
 
+
+
+def _demos_written_before(out: Path) -> list[str] | None:
+    """The files of a demonstrations folder written before `ertchd demos` kept a marker: its
+    ``manifest.json`` and the folders of the demos it lists; None if it holds no manifest."""
+    from ertchd._io import list_folder
+    from ertchd._outdir import OUT_MARKER
+    from ertchd.demo import DemoDataError, DemoManifest
+
+    if not out.is_dir() or (out / OUT_MARKER).exists():
+        return None
+    try:
+        manifest = DemoManifest.load(out)
+    except (FileNotFoundError, DemoDataError, ValueError):
+        return None
+    files = ["manifest.json"]
+    for entry in manifest.demos:
+        folder = out / entry.folder
+        if entry.folder and "/" not in entry.folder and folder.is_dir() and not folder.is_symlink():
+            files += [f"{entry.folder}/{f}" for f in list_folder(folder).files]
+    return files
 
 
 def track(
@@ -203,6 +242,8 @@ def experiences(
     seed: Annotated[int, typer.Option(min=0, help="Seed of the start/goal draws.")] = 0,
     channel: Annotated[str | None, typer.Option(help="Label of the channel (default: from the demos).")]
     = None,
+    force: Annotated[bool, typer.Option("--force", help="Write into an --out that holds other files "
+                                                        "(the files written are replaced).")] = False,
 ) -> None:
     """Feature → DMPs → ERTC-HD's experience database and GMR-RRT's model from demonstrations.
 
@@ -211,12 +252,13 @@ def experiences(
     """
     import shutil
 
+    from ertchd._outdir import OutFolderError
     from ertchd.demo import DemoDataError, DemoManifest
     from ertchd.stages import experiences_stage, feature_stage
 
     _check_task(task)
     _check_exists(demos, "demonstrations folder", "--demos (record some with `ertchd demos`)")
-    _check_out_folder(out)
+    folder = _open_out(out, "experiences", force)
     try:
         manifest = DemoManifest.load(demos)
     except FileNotFoundError as exc:
@@ -230,7 +272,11 @@ def experiences(
                        f"use --task {manifest.task} or the demonstrations of {task}")
     tmp = out / f".partial-{os.getpid()}"  # everything is written here, then moved into place
     try:
+        folder.check_free(EXPERIENCE_OUTPUTS)  # before 20 s of work, and again when placing
+        folder.claim(())  # the folder is the command's from now on (a kill leaves it reusable)
         tmp.mkdir(parents=True, exist_ok=True)
+    except OutFolderError as exc:
+        raise CliError(str(exc)) from None
     except OSError as exc:
         raise CliError(f"cannot write into --out {out} ({exc.strerror or exc})") from exc
     try:
@@ -242,11 +288,12 @@ def experiences(
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    for f in tmp.iterdir():
-        if (out / f.name).is_dir():
-            shutil.rmtree(out / f.name)
-        f.replace(out / f.name)
-    shutil.rmtree(tmp)
+    try:
+        folder.place_tree(tmp, replaced=("recordings",))  # only files the command wrote are replaced
+    except OutFolderError as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     typer.echo(f"feature from {len(res.per_demo)} demonstrations ({sum(res.gaps_filled)} gap samples "
                f"filled); {gen.summary()}")
     typer.echo(f"written {out}/feature.npz, dmp.npz, database.parquet, gmr.npz, recordings/")

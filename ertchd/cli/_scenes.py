@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from ertchd.cli._common import _check_out_folder, _check_task, _run_dir
+from ertchd.cli._common import _check_task, _open_out, _run_dir
 from ertchd.cli._errors import CliError
 
 
@@ -19,21 +19,30 @@ def scenes(
     n_condition1: Annotated[int, typer.Option(help="Condition-1 problems per task.")] = 100,
     task: Annotated[list[str] | None, typer.Option(help="Task(s); default: all three.")] = None,
     render: Annotated[bool, typer.Option(help="Write a PNG of each nominal scene.")] = True,
+    force: Annotated[bool, typer.Option("--force", help="Write into an --out that holds other files "
+                                                        "(the files written are replaced).")] = False,
 ) -> None:
     """Build the problem sets of both conditions, check the nominal ones, render the scenes."""
-    from ertchd.tasks import TASK_NAMES, build_problem_sets
+    from ertchd._outdir import OutFolderError
+    from ertchd.tasks import CONDITIONS, TASK_NAMES, build_problem_sets
     from ertchd.world import SceneSpecError
 
     if n_condition1 < 1:
         raise CliError(f"--n-condition1 must be a positive number of problems per task, got {n_condition1}")
     for t in task or ():
         _check_task(t)
+    tasks = tuple(task) if task else TASK_NAMES
     out = _run_dir(out, "scenes")
-    _check_out_folder(out)
+    folder = _open_out(out, "scenes", force)
+    outputs = [f"problems/{t}_{c}.json" for t in tasks for c in CONDITIONS] + ["problems/summary.json"]
+    outputs += [f"scenes/{t}.png" for t in tasks] if render else []
     try:
-        build_problem_sets(out, seed=seed, n_condition1=n_condition1,
-                           tasks=tuple(task) if task else TASK_NAMES, render=render,
+        folder.check_free(outputs)
+        folder.claim(outputs)
+        build_problem_sets(out, seed=seed, n_condition1=n_condition1, tasks=tasks, render=render,
                            log=typer.echo)
+    except OutFolderError as exc:
+        raise CliError(str(exc)) from None
     except SceneSpecError as exc:
         raise typer.BadParameter(str(exc)) from exc
     except OSError as exc:
