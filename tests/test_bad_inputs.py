@@ -1038,3 +1038,96 @@ def test_demos_rerun_skips_its_demos_and_adopts_an_older_folder(tmp_path):
     (out / ".ertchd-out.json").unlink()  # a folder written before the marker existed
     res = _invoke(*_demos_cmd(out))
     assert res.exit_code == 0 and "1 already there" in res.output, res.output
+
+
+# ------------------------------------------------------------ a user's demonstrations folder
+def _user_demos(tmp: Path) -> Path:
+    """box_place: three plain CSVs and a camera.json (160x120)."""
+    folder = tmp / "demos" / "box_place"
+    folder.mkdir(parents=True)
+    for k in range(3):
+        (folder / f"take0{k}.csv").write_bytes((SAMPLES / "plain_tracks.csv").read_bytes())
+    _camera_json(folder)
+    return folder
+
+
+def _video(folder: Path, width: int, height: int) -> None:
+    from ertchd.demo import write_video
+
+    write_video([np.zeros((height, width, 3), np.uint8)] * 3, folder / "take09.mp4", fps=30.0)
+
+
+def _csv_rows(folder: Path, edit) -> None:
+    p = folder / "take01.csv"
+    lines = p.read_text().splitlines()
+    edit(lines)
+    p.write_text("\n".join(lines) + "\n")
+
+
+def _bad_byte(path: Path, offset: int) -> bytes:
+    data = path.read_bytes()
+    return data[:offset] + b"\xff" + data[offset + 1:]
+
+
+USER_DEMO_CASES = [
+    (lambda f: (f / "take09.mp4").write_bytes(b""), ("take09.mp4: video file is empty (0 bytes)",)),
+    (lambda f: (f / "take09.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(range(256)) * 8),
+     ("take09.mp4: cannot", "corrupt")),
+    (lambda f: _video(f, 320, 240), ("take09.mp4: frames are 320x240 pixels", "160x120 camera",
+                                     "calibrate the camera")),
+    (lambda f: _csv_rows(f, lambda rows: rows.__setitem__(5, "," + rows[5].split(",", 1)[1])),
+     ("take01.csv", "column 't' has 1 null value")),
+    (lambda f: (f / "take01.csv").write_bytes(_bad_byte(SAMPLES / "plain_tracks.csv", 300)),
+     ("take01.csv: byte 0xff at offset 300 (line", "is not UTF-8", "CSV UTF-8")),
+    (lambda f: _write(f / "demos.json", {"targets": {"take01": 99}}),
+     ("target 99 of 'take01' is not a target of box_place", "targets 0..7")),
+    (lambda f: _write(f / "demos.json", {"targets": {"tak01": 2}}), ("targets names 'tak01'",)),
+]
+
+
+@pytest.mark.parametrize(("damage", "needles"), USER_DEMO_CASES)
+def test_user_demos_are_checked_fully_up_front(damage, needles, tmp_path, isolated_store):
+    from ertchd.demo import UserDemoError, scan_user_demonstrations
+
+    folder = _user_demos(tmp_path)
+    scan_user_demonstrations(folder.parent, ["box_place"])  # the folder as built is fine
+    damage(folder)
+    with pytest.raises(UserDemoError) as info:
+        scan_user_demonstrations(folder.parent, ["box_place"])
+    assert len(info.value.problems) == 1, info.value.problems
+    line = info.value.problems[0]
+    assert "\n" not in line
+    for n in needles:
+        assert n in line, (n, line)
+    out = tmp_path / "run"  # `ertchd run` says the same before any stage
+    res = _invoke("run", "--profile", "tiny", "--demos", folder.parent, "--task", "box_place", "--out", out)
+    _assert_refused(res, 2, needles[0])
+    assert not out.exists()
+
+
+def test_user_csv_with_a_byte_order_mark_is_read(tmp_path):
+    from ertchd.demo import scan_user_demonstrations
+    from ertchd.demo._user import _tracks_of
+
+    folder = _user_demos(tmp_path)
+    (folder / "take01.csv").write_bytes(b"\xef\xbb\xbf" + (SAMPLES / "plain_tracks.csv").read_bytes())
+    spec = scan_user_demonstrations(folder.parent, ["box_place"])["box_place"]
+    demo = next(d for d in spec.demos if d.demo_id == "take01")
+    assert demo.kind == "plain_csv"
+    assert _tracks_of(spec, demo)[0].height == pl.read_csv(SAMPLES / "plain_tracks.csv").height
+
+
+def test_tracker_drops_a_detection_without_size(monkeypatch):
+    from ertchd.demo import _tracker, track_frames
+    from ertchd.demo._tracker import Detection
+
+    cam = _small_camera()
+    real = _tracker.detect_markers
+
+    def zero_radius(frame, markers, settings):
+        found = real(frame, markers, settings)
+        return {j: Detection(j, 80.0, 60.0, 0.0, 40, 0.9) for j in found}
+
+    monkeypatch.setattr(_tracker, "detect_markers", zero_radius)
+    res = track_frames([np.zeros((120, 160, 3), np.uint8)] * 3, cam)
+    assert res.n_valid == 0 and np.isnan(res.radii).all()

@@ -188,7 +188,7 @@ def test_mediapipe_csv_errors(tmp_path):
     _, gaps = validate_tracks(df)
     assert gaps.for_demo("mp") == {"elbow": 1, "wrist": 2}  # frame 1 missing, wrist of 2
     (tmp_path / "bin.csv").write_bytes(b"\x00\xff\x01garbage\n\xfe\xfa,,\n")
-    with pytest.raises(DemoDataError, match="corrupt CSV|missing column"):
+    with pytest.raises(DemoDataError, match="corrupt CSV|missing column|is not UTF-8"):
         read_mediapipe_csv(tmp_path / "bin.csv")
     (tmp_path / "empty.csv").write_text("")
     with pytest.raises(DemoDataError, match="empty"):

@@ -93,7 +93,7 @@ def test_import_reads_each_format_and_resumes(user_folder, tmp_path):
     copy = tmp_path / "copy"
     shutil.copytree(user_folder, copy)
     csv = copy / "box_place" / "take02.csv"
-    csv.write_text(csv.read_text().replace("0.0", "0.1", 1))
+    csv.write_text(csv.read_text().replace(",1.0\n", ",0.9\n", 1))  # a confidence: still valid
     assert scan_user_demonstrations(copy, ["box_place"])["box_place"].fingerprint() != before
 
 

@@ -66,6 +66,26 @@ def _transform(points: np.ndarray, task_from_source: np.ndarray | None) -> np.nd
     return points @ m[:3, :3].T + m[:3, 3]
 
 
+def utf8_problem(path: str | os.PathLike) -> str | None:
+    """Why a text file is not UTF-8 (a UTF-8 BOM, as Excel's "CSV UTF-8" writes, is fine), or
+    None: one line naming the file, the first bad byte, its offset and line, and the fix."""
+    data = Path(path).read_bytes()
+    try:
+        data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        offset = exc.start + (3 if data.startswith(b"\xef\xbb\xbf") else 0)
+        line = data.count(b"\n", 0, offset) + 1
+        return (f"{path}: byte 0x{data[offset]:02x} at offset {offset} (line {line}) is not UTF-8 "
+                "text; save the file as UTF-8 (Excel: \"CSV UTF-8\") or fix that byte")
+    return None
+
+
+def _require_text(path: Path) -> None:
+    problem = utf8_problem(path)
+    if problem is not None:
+        raise DemoDataError(problem)
+
+
 def _require_file(path: Path, what: str) -> None:
     if not path.exists():
         raise FileNotFoundError(f"{what} not found: {path}")
@@ -181,6 +201,7 @@ def read_mediapipe_csv(
     """
     path = Path(path)
     _require_file(path, "MediaPipe CSV")
+    _require_text(path)
     src = str(path)
     try:
         raw = pl.read_csv(path, infer_schema_length=10000, null_values=["", "NaN", "nan"])
@@ -265,12 +286,16 @@ def _mediapipe_rows(
 
 
 def _load_json(path: Path) -> object:
+    _require_text(path)
     try:
-        return json.loads(path.read_text())
+        return json.loads(path.read_text(encoding="utf-8-sig"))
     except json.JSONDecodeError as exc:
         raise DemoDataError(f"{path}: corrupt JSON ({exc})") from exc
     except UnicodeDecodeError as exc:
         raise DemoDataError(f"{path}: not a text/JSON file ({exc})") from exc
+    except RecursionError:
+        raise DemoDataError(f"{path}: JSON nested too deeply to read; give the tracker's own "
+                            "output (a few levels deep)") from None
 
 
 def read_mediapipe_json(
@@ -490,6 +515,7 @@ def read_plain_csv(
     """
     path = Path(path)
     _require_file(path, "CSV")
+    _require_text(path)
     src = str(path)
     try:
         raw = pl.read_csv(path, infer_schema_length=10000, null_values=["", "NaN", "nan"])

@@ -174,6 +174,8 @@ def _blob(
     hue_ok = (roi[..., 0] >= spec.hue[0] - 6) & (roi[..., 0] <= spec.hue[1] + 6) & (roi[..., 1] >= 50)
     cov = np.clip((val - v_bg) / max(v_ref - v_bg, 1.0), 0.0, 1.0) * ((near & hue_ok) | comp)
     total = float(cov.sum())
+    if not total > 0.0:  # no pixel brighter than the backing pad: no marker to measure
+        return None
     gy, gx = np.mgrid[y0:y1, x0:x1]
     u, v = float((cov * gx).sum() / total), float((cov * gy).sum() / total)
     return u, v, float(np.sqrt(total / np.pi)), r_major, area
@@ -363,7 +365,9 @@ def track_frames(
             dets = detect_markers(frame, markers, settings)
             for k, name in enumerate(names):
                 d = dets[name]
-                if d is None:
+                # A blob without an apparent size gives no depth (Z = f·R / r): a gap, as if
+                # the marker had not been found, instead of a division by zero.
+                if d is None or not (np.isfinite(d.radius) and d.radius > 0.0):
                     continue
                 z = f * marker_radius / d.radius
                 if not settings.depth_range[0] <= z <= settings.depth_range[1]:

@@ -65,6 +65,7 @@ from ._mediapipe import INSTALL_HINT, _pose_module, track_video_mediapipe
 from ._track_arrays import demo_arrays
 from ._tracker import track_video
 from ._tracks import DemoDataError, read_tracks, write_tracks
+from ._video import open_video
 
 __all__ = [
     "MIN_USER_DEMOS",
@@ -143,8 +144,8 @@ def _source_files(path: Path) -> list[Path]:
 
 
 def _csv_kind(path: Path) -> str | None:
-    try:
-        with open(path, encoding="utf-8") as f:
+    try:  # utf-8-sig: Excel's "CSV UTF-8" starts with a byte-order mark
+        with open(path, encoding="utf-8-sig") as f:
             header = {c.strip().lower() for c in f.readline().split(",")}
     except (OSError, UnicodeDecodeError):
         return None
@@ -175,7 +176,7 @@ def _kind(path: Path) -> str | None:
     return None
 
 
-def _read_meta(folder: Path, problems: list[str]) -> dict[str, Any]:
+def _read_meta(folder: Path, problems: list[str], n_targets: int) -> dict[str, Any]:
     path = folder / _META
     if not path.is_file():
         return {}
@@ -204,10 +205,47 @@ def _read_meta(folder: Path, problems: list[str]) -> dict[str, Any]:
             problems.append(f"{path}: task_from_source must be a 4x4 matrix of numbers (metres)")
             meta["task_from_source"] = None
     targets = meta.get("targets", {})
-    if not isinstance(targets, dict) or not all(isinstance(v, int) and v >= 0 for v in targets.values()):
+    if not isinstance(targets, dict) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                                and v >= 0 for v in targets.values()):
         problems.append(f"{path}: targets must map demo names to target indices (0, 1, ...)")
         meta["targets"] = {}
+    else:
+        for name, v in sorted(targets.items()):
+            if v >= n_targets:
+                problems.append(f"{path}: target {v} of {name!r} is not a target of {folder.name}, "
+                                f"which has targets 0..{n_targets - 1}; give one of those")
     return meta
+
+
+def _first_line(exc: BaseException) -> str:
+    """An exception's message as one line (a reader's message may span lines)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _check_source(spec: UserTaskDemos, demo: UserDemo, camera: Camera | None) -> str | None:
+    """Why ``demo`` cannot be tracked or imported, found before any work: a video that does
+    not open or decode, or whose frames differ in size from ``camera.json``; a file whose
+    import fails (an empty cell, a bad byte, a wrong column).  None when it can."""
+    if demo.kind in ("video", "png"):
+        fps = spec.fps if spec.fps is not None else (camera.fps if camera and demo.kind == "png" else None)
+        try:
+            src = open_video(demo.path, fps=fps)
+        except (DemoDataError, FileNotFoundError, OSError) as exc:
+            return _first_line(exc)
+        if spec.tracker == "marker" and camera is not None and src.size != (camera.width, camera.height):
+            w, h = src.size or (0, 0)
+            return (f"{demo.path}: frames are {w}x{h} pixels, but {spec.camera} is the calibration "
+                    f"of a {camera.width}x{camera.height} camera; calibrate the camera that filmed "
+                    "it, or film at that size")
+        return None
+    if demo.kind == "tracks":
+        return None  # read whole by the scan already
+    try:
+        _tracks_of(spec, demo)
+    except (DemoDataError, ValueError, FileNotFoundError, OSError) as exc:
+        message = _first_line(exc)
+        return message if str(demo.path) in message else f"{demo.path}: {message}"
+    return None
 
 
 def _tracks_demo_ids(path: Path, problems: list[str]) -> list[tuple[str, int]]:
@@ -264,21 +302,33 @@ def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
             problems.append(f"{folder}: missing; add the {task} demonstrations there, or leave the task "
                             "out of the run (--task)")
             continue
-        meta = _read_meta(folder, problems)
+        n_targets = get_task(task).n_targets
+        meta = _read_meta(folder, problems, n_targets)
         camera = folder / _CAMERA if (folder / _CAMERA).is_file() else None
         fps = meta.get("fps")
         targets = meta.get("targets", {})
         demos: list[UserDemo] = []
+        n_bad_text = 0
         for p in sorted(folder.iterdir()):
             if p.name.startswith(".") or p.name in _IGNORED or p.name.lower().startswith("readme"):
                 continue
+            if p.is_file() and p.suffix.lower() in (".csv", ".json"):
+                bad_text = imp.utf8_problem(p)
+                if bad_text is not None:
+                    problems.append(bad_text)
+                    n_bad_text += 1  # still a demonstration: not counted as missing below
+                    continue
             kind = _kind(p)
             if kind is None:
                 problems.append(f"{p}: unknown format; use a video ({', '.join(VIDEO_SUFFIXES)}), a PNG "
                                 "folder, .csv, MediaPipe .json, an OpenPose folder or a tracks .parquet")
                 continue
             if kind == "tracks":
-                demos += [UserDemo(d, kind, p, t) for d, t in _tracks_demo_ids(p, problems)]
+                ids = _tracks_demo_ids(p, problems)
+                problems += [f"{p}: demo {d!r} has target {t}, but {task} has targets "
+                             f"0..{n_targets - 1}; fix the table's target column"
+                             for d, t in ids if not 0 <= t < n_targets]
+                demos += [UserDemo(d, kind, p, t) for d, t in ids]
                 continue
             if kind == "openpose" and fps is None:
                 problems.append(f"{p}: OpenPose files carry no time; set \"fps\" in {folder / _META}")
@@ -290,22 +340,40 @@ def scan_user_demonstrations(root: str | os.PathLike, tasks: Sequence[str], *,
                     problems.append(f"{p}: PNG frames carry no frame rate; set \"fps\" in {folder / _META}")
             target = targets.get(p.stem, 0)
             demos.append(UserDemo(p.stem, kind, p, int(target)))
+        unused = sorted(set(targets) - {d.demo_id for d in demos}) if isinstance(targets, dict) else []
+        if unused:
+            problems.append(f"{folder / _META}: targets names {', '.join(map(repr, unused))}, which "
+                            f"{'is' if len(unused) == 1 else 'are'} no demonstration in {folder}; "
+                            "use the demonstrations' names (file names without suffix)")
         ids = [d.demo_id for d in demos]
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
             problems.append(f"{folder}: demo name(s) {', '.join(dup)} used twice; rename one of each")
-        if len(demos) < min_demos:
+        if len(demos) + n_bad_text < min_demos:
             problems.append(f"{folder}: {len(demos)} demonstration(s); record at least {min_demos} "
                             "(the paper uses about 10)")
+        cam = None
         if camera is not None and tracker == "marker":
             try:
-                Camera.load(camera)
+                cam = Camera.load(camera)
             except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
-                problems.append(f"{camera}: not a camera calibration ({exc})")
+                problems.append(f"{camera}: not a camera calibration ({_first_line(exc)})")
         tfs = meta.get("task_from_source")
         found[task] = UserTaskDemos(task, folder, tuple(demos), tracker, fps, meta.get("marker_radius"),
                                     tuple(map(tuple, np.asarray(tfs, float).tolist())) if tfs else None,
                                     camera)
+        if tracker == "marker" and camera is not None and cam is None:
+            continue  # the videos cannot be checked against a calibration that does not load
+        # Every source opened or imported now, so that a bad file is one line here instead of
+        # a traceback in the middle of the run (the imports are repeated then: they are cheap).
+        for d in demos:
+            if d.kind in ("video", "png") and tracker == "marker" and camera is None:
+                continue  # reported above
+            if d.kind == "openpose" and fps is None:
+                continue  # reported above
+            problem = _check_source(found[task], d, cam)
+            if problem is not None:
+                problems.append(problem)
     if tracker == "mediapipe" and any(d.kind in ("video", "png") for s in found.values() for d in s.demos):
         try:
             _pose_module()
