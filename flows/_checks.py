@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import socket
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -23,6 +23,69 @@ DASK_CONNECT_TIMEOUT = 3.0
 """Seconds to wait for a TCP connection to ``--dask-address`` before refusing it."""
 PROBE_TIMEOUT = 5.0
 """Seconds a Dask worker waits for the Prefect API's health check."""
+
+
+# ----------------------------------------------------------------- a run's inputs, all at once
+def check_profile(profile: str | dict[str, Any]) -> Any:
+    """The checked :class:`~ertchd.bench.Profile` of a profile name, file or dict (names of
+    tasks, conditions and planners, the ``base`` chain), or one line ``--profile: ...``."""
+    from ertchd.bench import get_profile
+
+    try:
+        return get_profile(profile)
+    except ValueError as exc:
+        raise RunFolderError(f"--profile: {exc}") from None
+
+
+def check_cron(cron: str) -> str:
+    """``cron`` if Prefect accepts it as a deployment's cron schedule, else one line naming it
+    (Prefect's own validator, so that what is checked is what the server will be given)."""
+    from prefect.client.schemas.schedules import CronSchedule
+    from pydantic import ValidationError
+
+    try:
+        CronSchedule(cron=cron)
+    except (ValidationError, ValueError) as exc:
+        errors = exc.errors(include_url=False) if isinstance(exc, ValidationError) else []
+        why = " ".join(str(errors[0]["msg"] if errors else exc).split())
+        raise RunFolderError(f"--cron {cron!r} is not a cron schedule ({why}); give five fields "
+                             "minute hour day month weekday, e.g. \"0 2 * * *\" (daily at 02:00)") from None
+    return cron
+
+
+def check_run_inputs(prof: Any, *, until: str = "report", demos: str | os.PathLike | None = None,
+                     tracker: str = "marker", scenes: Sequence[str | os.PathLike] | None = None,
+                     workers: int = 2, dask_address: str | None = None,
+                     store: str | None = None) -> None:
+    """Refuse, before the first stage, what a run of ``prof`` could not use: ``until``, the
+    demonstrations folder, the scene files, ``workers``, the store (default ``ERTCHD_STORE``),
+    ``dask_address`` and every worker of its cluster.  What ``ertchd run`` and ``flows.serve``
+    check before anything runs.
+
+    Raises
+    ------
+    ertchd.demo.UserDemoError
+        A problem of the demonstrations folder (one line per problem).
+    ValueError
+        Anything else, one line (a :class:`~flows._rundir.RunFolderError`, a scene file's error).
+    """
+    if until not in ("experiences", "report"):
+        raise RunFolderError(f"--until {until!r}: choose experiences or report")
+    if demos is not None:
+        from ertchd.demo import scan_user_demonstrations
+
+        scan_user_demonstrations(demos, prof.tasks, tracker=tracker)
+    if scenes:
+        from flows.pipeline import load_scenes
+
+        load_scenes([str(f) for f in scenes], prof.tasks)
+    check_workers(workers)
+    store = os.environ["ERTCHD_STORE"] if store is None else store
+    check_store(store)
+    if dask_address:
+        check_dask_address(dask_address)
+        # Every worker: the same ertchd, the store, the Prefect API (one line if one lacks any).
+        preflight_cluster(dask_address, store)
 
 
 # ------------------------------------------------------------------------------ simple checks

@@ -12,6 +12,11 @@ writes its own run folder ``runs/<profile>-<time>`` below the serving process's 
 directory.  ``--dask-address`` sends the trials to an existing Dask cluster, otherwise a
 temporary local one of ``--workers`` processes runs them.
 
+Before anything is served, the arguments are checked as ``ertchd run`` checks its own (the
+same functions, :func:`flows._checks.check_run_inputs`): the cron schedule as Prefect parses
+it, the profile, the seed, ``--workers``, the store and ``--dask-address``; a refusal is one
+line on stderr and exit code 2.
+
 Runs of the deployment never overlap: it gets a deployment concurrency limit of one run
 (Prefect's ``global_limit`` of ``serve``, held by the API server, so it also covers several
 ``flows.serve`` processes serving the same deployment).  A run that comes due while another
@@ -25,10 +30,11 @@ but they cannot corrupt a served one either: every store entry has one writer at
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 import flows  # noqa: F401  (Prefect settings)
-from flows._checks import check_workers
+from flows._checks import check_cron, check_profile, check_run_inputs
 from flows._rundir import RunFolderError
 
 OVERLAP = {"queue": "ENQUEUE", "skip": "CANCEL_NEW"}
@@ -50,8 +56,31 @@ def deployment_limit(overlap: str = "queue") -> Any:
     return ConcurrencyLimitConfig(limit=1, collision_strategy=ConcurrencyLimitStrategy(OVERLAP[overlap]))
 
 
+def check_serve_args(args: argparse.Namespace) -> Any:
+    """Everything ``ertchd run`` checks before its first stage, for the served runs: the cron
+    schedule (as Prefect will parse it), the profile, the seed, ``--workers``, the store and
+    ``--dask-address`` (:func:`flows._checks.check_run_inputs`).
+
+    Returns
+    -------
+    ertchd.bench.Profile
+        The checked profile.
+
+    Raises
+    ------
+    RunFolderError
+        The first bad value, one line naming it and the fix.
+    """
+    check_cron(args.cron)
+    prof = check_profile(args.profile)
+    if args.seed < 0:
+        raise RunFolderError(f"--seed must be an integer >= 0, got {args.seed}")
+    check_run_inputs(prof, workers=args.workers, dask_address=args.dask_address)
+    return prof
+
+
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m flows.serve", description=__doc__.splitlines()[0])
     ap.add_argument("--cron", default="0 2 * * *", help="cron schedule (default: daily at 02:00)")
     ap.add_argument("--profile", default="quick")
     ap.add_argument("--seed", type=int, default=0)
@@ -63,9 +92,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--name", default="ertchd-benchmark")
     args = ap.parse_args(argv)
     try:
-        check_workers(args.workers)
-    except RunFolderError as exc:
-        ap.error(str(exc))
+        check_serve_args(args)
+    except ValueError as exc:  # before anything is served: one line, as `ertchd run` refuses
+        print(f"{ap.prog}: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
     from flows.pipeline import pipeline
 
     pipeline.serve(name=args.name, cron=args.cron, global_limit=deployment_limit(args.overlap),

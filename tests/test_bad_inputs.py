@@ -1131,3 +1131,36 @@ def test_tracker_drops_a_detection_without_size(monkeypatch):
     monkeypatch.setattr(_tracker, "detect_markers", zero_radius)
     res = track_frames([np.zeros((120, 160, 3), np.uint8)] * 3, cam)
     assert res.n_valid == 0 and np.isnan(res.radii).all()
+
+
+# ------------------------------------------------------------------------ `python -m flows.serve`
+SERVE_CASES = [
+    (("--cron", "61 * * * *"), ("--cron '61 * * * *' is not a cron schedule", "\"0 2 * * *\"")),
+    (("--cron", "every night"), ("--cron 'every night' is not a cron schedule",)),
+    (("--profile", "huge"), ("--profile: unknown profile 'huge'", "paper, standard, quick, tiny")),
+    (("--profile", "p.json"), ("python -m flows.serve: error: --profile:", "unknown planner 'Foo'")),
+    (("--workers", "0"), ("--workers must be a positive number", "got 0")),
+    (("--seed", "-1"), ("--seed must be an integer >= 0",)),
+    (("--dask-address", "tcp://127.0.0.1:9"), ("tcp://127.0.0.1:9", "no Dask scheduler reachable")),
+]
+
+
+@pytest.mark.parametrize(("args", "needles"), SERVE_CASES)
+def test_serve_checks_what_run_checks_before_serving(args, needles, tmp_path, isolated_store,
+                                                     monkeypatch, capsys):
+    import flows.pipeline
+    import flows.serve
+
+    _write(tmp_path / "p.json", {"name": "bad", "base": "tiny", "planners": ["ERTC-HD", "Foo"]})
+    monkeypatch.chdir(tmp_path)
+    served = []
+    monkeypatch.setattr(flows.pipeline.pipeline, "serve", lambda **kw: served.append(kw))
+    with pytest.raises(SystemExit) as info:
+        flows.serve.main(list(args))
+    assert info.value.code == 2 and served == []
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    for n in needles:
+        assert n in err[0], (n, err[0])
+    flows.serve.main(["--profile", "tiny"])  # good arguments are served
+    assert served and served[0]["cron"] == "0 2 * * *"

@@ -115,6 +115,7 @@ def _run_settings(profile: str | None, out: Path | None, seed: int | None, resum
         A bad ``--profile`` next to ``--resume``, or a folder that holds no run to resume.
     """
     from ertchd.bench import get_profile
+    from flows._checks import check_profile
     from flows._rundir import resume_settings
 
     if resume:
@@ -132,8 +133,8 @@ def _run_settings(profile: str | None, out: Path | None, seed: int | None, resum
     else:
         profile_arg = profile or "quick"
         seed = 0 if seed is None else seed
+    prof = check_profile(profile_arg)  # the same check as flows.serve's
     try:
-        prof = get_profile(profile_arg)
         if task and not resume:
             for t in task:
                 _check_task(t)
@@ -149,33 +150,19 @@ def _check_run_inputs(prof: Any, until: str, demos: Path | None, tracker: TrackB
     """Refuse, before the first stage, what the run could not use: ``--until``, ``--demos``,
     ``--scene``, ``--workers``, the store, ``--dask-address`` and every worker of its cluster.
 
+    The checks are :func:`flows._checks.check_run_inputs`, which ``flows.serve`` shares.
+
     Raises
     ------
-    CliError
-        A bad ``--until``.
     ertchd.demo.UserDemoError
         A problem of ``--demos``.
     ValueError
         Anything else (a :class:`~flows._rundir.RunFolderError`, a scene file's error).
     """
-    from flows._checks import check_dask_address, check_store, check_workers, preflight_cluster
+    from flows._checks import check_run_inputs
 
-    if until not in ("experiences", "report"):
-        raise CliError(f"--until {until!r}: choose experiences or report")
-    if demos is not None:
-        from ertchd.demo import scan_user_demonstrations
-
-        scan_user_demonstrations(demos, prof.tasks, tracker=tracker.value)
-    if scene:
-        from flows.pipeline import load_scenes
-
-        load_scenes([str(f) for f in scene], prof.tasks)
-    check_workers(workers)
-    check_store(os.environ["ERTCHD_STORE"])
-    if dask_address:
-        check_dask_address(dask_address)
-        # Every worker: the same ertchd, the store, the Prefect API (one line if one lacks any).
-        preflight_cluster(dask_address, os.environ["ERTCHD_STORE"])
+    check_run_inputs(prof, until=until, demos=demos, tracker=tracker.value, scenes=scene,
+                     workers=workers, dask_address=dask_address)
 
 
 def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_args: dict[str, Any],
