@@ -457,7 +457,7 @@ def test_cli_import_errors(tmp_path):
         ((SAMPLES / "plain_tracks.csv", "--format", "xls"), "xls"),
         ((tmp_path / "missing.csv", "--format", "csv"), "not found"),
         ((junk, "--format", "mediapipe-csv"), "missing column"),
-        ((SAMPLES / "tracks_sample.parquet", "--format", "csv"), "corrupt CSV"),
+        ((SAMPLES / "tracks_sample.parquet", "--format", "csv"), "not a text file"),
         ((SAMPLES / "openpose_body25_3d", "--format", "openpose"), "--fps"),
     ]:
         res = _invoke("import", *args, "--out", dest)

@@ -75,8 +75,10 @@ def utf8_problem(path: str | os.PathLike) -> str | None:
     except UnicodeDecodeError as exc:
         offset = exc.start + (3 if data.startswith(b"\xef\xbb\xbf") else 0)
         line = data.count(b"\n", 0, offset) + 1
-        return (f"{path}: byte 0x{data[offset]:02x} at offset {offset} (line {line}) is not UTF-8 "
-                "text; save the file as UTF-8 (Excel: \"CSV UTF-8\") or fix that byte")
+        where = f"byte 0x{data[offset]:02x} at offset {offset} (line {line}) is not UTF-8"
+        if b"\x00" in data[:4096]:  # NUL bytes: not text at all (a Parquet table, a spreadsheet)
+            return f"{path}: not a text file ({where}); give the tracker's text output (CSV, JSON)"
+        return f"{path}: {where} text; save the file as UTF-8 (Excel: \"CSV UTF-8\") or fix that byte"
     return None
 
 
