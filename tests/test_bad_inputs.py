@@ -71,7 +71,7 @@ def _write(path: Path, obj: object) -> Path:
 
 
 PROFILE_CASES = [
-    ({"base": "tiny", "planners": ["ERTC-HD", "Foo"]}, "unknown planner 'Foo'", "ERTC-HD, ERTC-RRTC"),
+    ({"base": "tiny", "planners": ["ERTC-HD", "Foo"]}, "unknown planner 'Foo'", "ERTC-HD, ERTC-HD-query, ERTC-line, ERTC-RRTC"),
     ({"base": "tiny", "tasks": ["shelf_pik"], "time_limits": {"shelf_pik": 2}}, "unknown task 'shelf_pik'",
      "shelf_pick, box_place, hook_hang"),
     ({"base": "tiny", "tasks": ["shelf_pik"]}, "unknown task 'shelf_pik'", "known:"),
@@ -341,6 +341,80 @@ def test_republishing_keeps_files_the_tool_did_not_write(tmp_path):
     with RunLock(out), pytest.raises(RunFolderError, match=r"plans/extra\.json was not written by ertchd"):
         publish_run(out, {"plans": FileRef.of(tmp_path / "store" / "plans")}, {})
     assert _snapshot(out) == before
+
+
+def _published_run(tmp_path: Path) -> Path:
+    from ertchd.bench import get_profile
+    from flows._outputs import publish_run
+    from flows._refs import FileRef
+    from flows._rundir import RunLock, open_run_dir
+
+    refs = _fake_store(tmp_path)
+    trials = tmp_path / "store" / "trials"
+    trials.mkdir()
+    pl.DataFrame({"trial": [0, 1], "solved": [True, False]}).write_parquet(trials / "part-0.parquet")
+    refs["trials"] = FileRef.of(trials)
+    out = tmp_path / "run"
+    with RunLock(out):
+        open_run_dir(out, get_profile("tiny").to_dict(), 0)
+        publish_run(out, refs, {})
+    assert _invoke("verify", out).exit_code == 0
+    return out
+
+
+def _forge_trial_part(out: Path) -> None:
+    pl.DataFrame({"trial": [2], "solved": [True]}).write_parquet(out / "trials" / "part-1.parquet")
+
+
+def _manifest(out: Path, change) -> None:
+    doc = json.loads((out / "outputs.json").read_text())
+    change(doc)
+    (out / "outputs.json").write_text(json.dumps(doc))
+
+
+VERIFY_CASES = [  # (damage, exit code, what the first error line says)
+    (_forge_trial_part, 1, "extra: trials/part-1.parquet (not listed in outputs.json"),
+    (lambda out: (out / "notes.txt").write_text("mine"), 1, "extra: notes.txt"),
+    (lambda out: _manifest(out, lambda d: d.update(files={})), 2, "the manifest lists no files"),
+    (lambda out: _manifest(out, lambda d: d["files"].update({"../../etc/passwd": "0" * 64})), 2,
+     "'../../etc/passwd', not a path inside the run folder"),
+    (lambda out: (out / "outputs.json").write_text('{"outputs": ' + "[" * 100_000 + "]" * 100_000 + "}"),
+     2, "nested too deeply"),
+    (lambda out: os.symlink(out / "plans" / "plans.json", out / "plans" / "link.json"), 1,
+     "not a regular file: plans/link.json (a symbolic link"),
+]
+
+
+@pytest.mark.parametrize(("damage", "code", "needle"), VERIFY_CASES)
+def test_verify_checks_the_whole_folder(damage, code, needle, tmp_path):
+    out = _published_run(tmp_path)
+    damage(out)
+    res = _invoke("verify", out)
+    assert res.exit_code == code, res.output
+    assert "Traceback" not in res.output
+    assert needle in res.stderr.splitlines()[0], res.stderr
+
+
+@pytest.mark.parametrize("where", ["report/pipe", "outputs.json"])
+def test_verify_does_not_open_a_fifo(where, tmp_path):
+    import threading
+
+    out = _published_run(tmp_path)
+    (out / where).unlink(missing_ok=True)
+    os.mkfifo(out / where)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(res=_invoke("verify", out)), daemon=True)
+    worker.start()
+    worker.join(20)
+    if worker.is_alive():  # release the blocked reader before failing
+        os.close(os.open(out / where, os.O_WRONLY | os.O_NONBLOCK))
+        worker.join(5)
+        pytest.fail("ertchd verify hangs on a FIFO")
+    res = result["res"]
+    if where == "outputs.json":
+        _assert_refused(res, 2, "outputs.json is a FIFO, not a file")
+    else:
+        assert res.exit_code == 1 and "not a regular file: report/pipe (a FIFO" in res.stderr, res.output
 
 
 # --------------------------------------------------------------------------- import and track
@@ -804,3 +878,419 @@ def test_write_demo_folder_never_leaves_its_folder(bad, tmp_path):
     with pytest.raises(ValueError, match="demo_id"):
         write_demo_folder(out, bad, {}, lambda tmp: pytest.fail("produced a demo"))
     assert (victim / "keep.txt").read_text() == "mine" and list(out.iterdir()) == []
+# ------------------------------------------------------------------------------ `ertchd plan`
+@pytest.fixture(scope="module")
+def box_query(tmp_path_factory):
+    """A tiny ERTC-HD database and GMR model of box_place and the nominal problem of slot 3."""
+    from ertchd.experience import build_human_database, fit_gmr, resample_path, save_gmr
+    from ertchd.tasks import make_problem, task_frame
+
+    root = tmp_path_factory.mktemp("plan-bad")
+    feature = resample_path(task_frame("box_place").outline(3), 101)
+    db, _ = build_human_database("box_place", "mocap", feature, n=6, seed=0)
+    (root / "db").mkdir()
+    db.save(root / "db" / "database.parquet")
+    gmr = fit_gmr(db, n_components=2)
+    save_gmr(gmr, root / "gmr.npz", task="box_place")
+    problem = make_problem("box_place", 3, np.zeros(3), "condition2", 0, 3)
+    return {"root": root, "db": root / "db" / "database.parquet", "gmr": gmr,
+            "gmr_file": root / "gmr.npz", "problem": problem}
+
+
+def _q6(q) -> str:
+    return " ".join(f"{x:.17g}" for x in q)
+
+
+def _gmr_file(box_query, tmp: Path, task: str | None = "box_place", **change) -> Path:
+    from ertchd.experience import save_gmr
+    from ertchd.planners import GaussianMixtureRegression
+
+    g = box_query["gmr"]
+    bad = GaussianMixtureRegression(n_components=g.n_components)
+    bad.weights_, bad.means_, bad.covariances_ = g.weights_.copy(), g.means_.copy(), g.covariances_.copy()
+    for name, fn in change.items():
+        fn(getattr(bad, name))
+    save_gmr(bad, tmp / "bad-gmr.npz", task=task)
+    return tmp / "bad-gmr.npz"
+
+
+def _nan(a):
+    a[0, 1] = np.nan
+
+
+def _singular(a):
+    a[1] = 0.0
+
+
+PLAN_CASES = [
+    (lambda bq, tmp: ("--start", _q6(np.r_[3.14 + 1e-9, bq["problem"].start[1:]])),
+     ("start: joint 1 = 3.140000001 rad is outside its limits [-3.14, 3.14]",)),
+    (lambda bq, tmp: ("--goal", _q6(np.r_[bq["problem"].goal[:4], -2.56 - 1e-12, 0.0])),
+     ("goal: joint 5 = -2.560000000001 rad is outside",)),
+    (lambda bq, tmp: ("--database", bq["db"].parent), ("is a folder", "database.parquet")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", bq["root"]), ("is a folder", "gmr.npz")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _gmr_file(bq, tmp, means_=_nan)),
+     ("not a usable GMR model", "NaN", "fit it again")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _gmr_file(bq, tmp, covariances_=_singular)),
+     ("covariance 1 is singular",)),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _gmr_file(bq, tmp, task="shelf_pick")),
+     ("is the GMR model of shelf_pick, not box_place", "built for box_place")),
+    (lambda bq, tmp: ("--planner", "GMR-RRT", "--gmr", _write(tmp / "g.npz", {})),
+     ("is not a GMR model written by save_gmr",)),
+]
+
+
+@pytest.mark.parametrize(("make_args", "needles"), PLAN_CASES)
+def test_plan_refuses_bad_queries_before_planning(make_args, needles, box_query, tmp_path):
+    p = box_query["problem"]
+    args = {"--start": _q6(p.start), "--goal": _q6(p.goal), "--database": box_query["db"]}
+    extra = make_args(box_query, tmp_path)
+    args.update(dict(zip(extra[::2], extra[1::2], strict=True)))
+    out = tmp_path / "q"
+    res = _invoke("plan", "--scene", "box_place", "--target", "3", "--out", out,
+                  *[x for kv in args.items() for x in kv])
+    _assert_refused(res, 2, *needles)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("out", [".", "..", "sub/.."])
+def test_plan_refuses_to_replace_the_current_folder(out, box_query, tmp_path, monkeypatch):
+    here = tmp_path / "work"
+    (here / "sub").mkdir(parents=True)
+    monkeypatch.chdir(here)
+    p = box_query["problem"]
+    before = _snapshot(tmp_path)
+    res = _invoke("plan", "--scene", "box_place", "--target", "3", "--database", box_query["db"],
+                  "--start", _q6(p.start), "--goal", _q6(p.goal), "--out", out, "--force")
+    _assert_refused(res, 2, f"output folder {out} is", "the folder you work in", "choose a new folder")
+    assert _snapshot(tmp_path) == before
+
+
+def test_plan_refuses_an_out_holding_its_own_input(box_query, tmp_path):
+    from ertchd.bench import PlanQueryError, plan_query
+
+    p = box_query["problem"]
+    with pytest.raises(PlanQueryError, match="holds the input"):
+        plan_query("box_place", p.start, p.goal, target=3, database=box_query["db"],
+                   out=box_query["db"].parent, force=True)
+    assert box_query["db"].exists()
+
+
+def test_plan_start_equal_to_goal_is_the_trivial_path(box_query, tmp_path):
+    from ertchd.bench import plan_query
+
+    p = box_query["problem"]
+    res = plan_query("box_place", p.start, p.start.copy(), target=3, database=box_query["db"],
+                     out=tmp_path / "q")
+    assert res.status == "solved" and res.record["planner_status"] == "exact"
+    assert res.path.shape == (2, 6) and np.array_equal(res.path[0], p.start)
+    assert res.record["path"]["length_rad"] == 0.0 and res.record["auditor"]["valid"]
+
+
+def test_gmr_models_record_their_task_and_old_ones_still_load(box_query, tmp_path):
+    from ertchd.experience import load_gmr
+
+    assert load_gmr(box_query["gmr_file"], task="box_place").fitted
+    with pytest.raises(ValueError, match="GMR model of box_place, not hook_hang"):
+        load_gmr(box_query["gmr_file"], task="hook_hang")
+    g = box_query["gmr"]
+    old = tmp_path / "old.npz"  # written before the task was recorded
+    np.savez(old, weights=g.weights_, means=g.means_, covariances=g.covariances_,
+             n_components=g.n_components, seed=g.seed)
+    back = load_gmr(old, task="hook_hang")  # the task is unknown: accepted
+    np.testing.assert_array_equal(back.covariances_, g.covariances_)
+
+
+# ------------------------------------------------------------------------------- scene files
+SHELF_WIDE = ROOT / "datasets" / "scenes" / "shelf_wide.json"
+
+
+def _scene_edit(edit):
+    def make(tmp: Path) -> Path:
+        d = json.loads(SHELF_WIDE.read_text())
+        edit(d)
+        p = tmp / "scene.json"
+        p.write_text(json.dumps(d))
+        return p
+    return make
+
+
+def _raw_scene(text: str):
+    def make(tmp: Path) -> Path:
+        p = tmp / "scene.json"
+        p.write_text(text)
+        return p
+    return make
+
+
+SCENE_CASES = [
+    (_scene_edit(lambda d: d["shapes"][1].update(name=3)), ("shapes[1].name", "valid string", "got 3")),
+    (_scene_edit(lambda d: d.update(meta="oops")), ("meta", "valid dictionary", "'oops'", "JSON object")),
+    (_raw_scene("[" * 200_000 + "]" * 200_000), ("nested too deeply",)),
+    (_scene_edit(lambda d: d.update(meta={"notes": json.loads("[" * 100 + "]" * 100)})),
+     ("meta: nested more than 32 levels",)),
+    (_scene_edit(lambda d: d["shapes"][1].update(movable="false")),
+     ("shapes[1] 'shelf_side_r'.movable", "got 'false'", "true or false, without quotes")),
+    (_scene_edit(lambda d: d["shapes"][1].update(tags="lined_up")),
+     ("shapes[1] 'shelf_side_r'.tags", "valid list", "[\"lined_up\"]")),
+    (_scene_edit(lambda d: d["shapes"][1].update(size=[1e9, 0.1, 0.1])),
+     ("size[0] = 1000000000.0 is out of range", "[0.0001, 40] m")),
+    (_scene_edit(lambda d: d["shapes"][2].update(position=[0.0, 0.0, -1e6])),
+     ("position[2] = -1000000.0 is out of range", "±20 m")),
+    (_scene_edit(lambda d: d.update(offset=[0.0, 0.0, 1e300])), ("offset[2]", "±20 m")),
+    (_scene_edit(lambda d: d["shapes"][1].update(moveable=False)),
+     ("unknown field shapes[1] 'shelf_side_r'.moveable", "spelling")),
+    (_scene_edit(lambda d: d["held_object"]["shapes"][0].update(size="big")),
+     ("held_object.shapes[0]", ".size", "'big'")),
+]
+
+
+@pytest.mark.parametrize(("make", "needles"), SCENE_CASES)
+def test_scene_files_go_through_a_strict_schema(make, needles, tmp_path):
+    from ertchd.tasks import load_scene_file
+    from ertchd.world import SceneSpecError
+
+    scene = make(tmp_path)
+    with pytest.raises(SceneSpecError) as info:
+        load_scene_file(scene, check=False)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(f"{scene}: scene spec")
+    for n in needles:
+        assert n in msg, (n, msg)
+    # the same one line from the command, before anything is planned
+    res = _invoke("plan", "--scene", scene, "--planner", "RRT-Connect", "--start", "0 0 0 0 0 0",
+                  "--goal", "0 0 0 0 0 0", "--out", tmp_path / "q")
+    _assert_refused(res, 2, needles[0])
+    assert not (tmp_path / "q").exists()
+
+
+def test_shape_tags_given_as_a_string_are_refused_in_code_too():
+    from ertchd.world import SceneSpecError, box
+
+    with pytest.raises(SceneSpecError, match="tags must be a list of strings, got 'lined_up'"):
+        box("b", (0.1, 0.1, 0.1), (0.5, 0.0, 0.3), tags="lined_up")
+
+
+# ------------------------------------------------------- every command keeps the rule for --out
+@pytest.fixture(scope="module")
+def box_demos(tmp_path_factory):
+    from ertchd.demo import record_demonstrations
+
+    demos = tmp_path_factory.mktemp("out-rule") / "demos"
+    record_demonstrations("box_place", "mocap", demos, trials_per_target=1, seed=3, targets=[0, 5])
+    return demos
+
+
+def _users_folder(tmp: Path, rel: str) -> Path:
+    out = tmp / "mine"
+    (out / rel).parent.mkdir(parents=True, exist_ok=True)
+    (out / rel).write_bytes(b"the user's own file")
+    return out
+
+
+def _demos_cmd(out: Path, *extra: str) -> tuple[str, ...]:
+    return ("demos", "--task", "box_place", "--channel", "mocap", "--trials-per-target", "1",
+            "--target", "0", "--quiet", "--out", str(out), *extra)
+
+
+def _scenes_cmd(out: Path, *extra: str) -> tuple[str, ...]:
+    return ("scenes", "--task", "box_place", "--n-condition1", "1", "--out", str(out), *extra)
+
+
+def _experiences_cmd(demos: Path):
+    def cmd(out: Path, *extra: str) -> tuple[str, ...]:
+        return ("experiences", "--task", "box_place", "--demos", str(demos), "--n", "3", "--out",
+                str(out), *extra)
+    return cmd
+
+
+OUT_RULE_CASES = [  # (command, a user's file in --out, what the refusal says)
+    ("experiences", "recordings/feature.rrd", ("is not empty (recordings)", "`ertchd experiences`",
+                                               "--force")),
+    ("demos", "box_place-t0-r00/take.mp4", ("is not empty (box_place-t0-r00)", "`ertchd demos`")),
+    ("scenes", "scenes/box_place.png", ("is not empty (scenes)", "`ertchd scenes`")),
+]
+
+
+@pytest.mark.parametrize(("command", "users", "needles"), OUT_RULE_CASES)
+def test_commands_refuse_an_out_holding_a_users_files(command, users, needles, box_demos, tmp_path):
+    cmd = {"demos": _demos_cmd, "scenes": _scenes_cmd, "experiences": _experiences_cmd(box_demos)}[command]
+    out = _users_folder(tmp_path, users)
+    before = _snapshot(tmp_path)
+    _assert_refused(_invoke(*cmd(out)), 2, f"--out {out}", *needles)
+    assert _snapshot(tmp_path) == before
+    # another command's folder is refused too
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / ".ertchd-out.json").write_text(json.dumps({"format": "ertchd-out/1", "command": "plan-x",
+                                                        "owned": []}))
+    _assert_refused(_invoke(*cmd(other)), 2, "holds the output of `ertchd plan-x`")
+
+
+def test_experiences_rerun_replaces_only_its_own_files(box_demos, tmp_path):
+    cmd = _experiences_cmd(box_demos)
+    out = tmp_path / "exp"
+    assert _invoke(*cmd(out)).exit_code == 0
+    marker = json.loads((out / ".ertchd-out.json").read_text())
+    assert marker["command"] == "experiences" and "database.parquet" in marker["owned"]
+    first = _snapshot(out)
+    assert _invoke(*cmd(out)).exit_code == 0  # the command's own folder: refreshed
+    (out / "recordings" / "my-notes.txt").write_text("mine")
+    before = _snapshot(out)
+    _assert_refused(_invoke(*cmd(out)), 2, "recordings/my-notes.txt not written by `ertchd experiences`",
+                    "--force")
+    assert _snapshot(out) == before
+    res = _invoke(*cmd(out), "--force")
+    assert res.exit_code == 0, res.output
+    assert (out / "recordings" / "my-notes.txt").read_text() == "mine"  # not in the way: kept
+    assert set(_snapshot(out)) == set(first) | {"recordings/my-notes.txt"}
+
+
+def test_scenes_force_replaces_the_files_it_writes_and_keeps_the_rest(tmp_path):
+    out = _users_folder(tmp_path, "scenes/box_place.png")
+    (out / "notes.txt").write_text("keep")
+    res = _invoke(*_scenes_cmd(out, "--no-render", "--force"))
+    assert res.exit_code == 0, res.output
+    assert (out / "scenes" / "box_place.png").read_bytes() == b"the user's own file"  # not rendered
+    assert (out / "notes.txt").read_text() == "keep"
+    assert (out / "problems" / "box_place_condition2.json").exists()
+    again = _invoke(*_scenes_cmd(out, "--no-render"))  # now the command's folder
+    assert again.exit_code == 0, again.output
+    res = _invoke(*_scenes_cmd(out))  # the PNG it would render is the user's
+    _assert_refused(res, 2, "scenes/box_place.png not written by `ertchd scenes`")
+
+
+def test_demos_rerun_skips_its_demos_and_adopts_an_older_folder(tmp_path):
+    out = tmp_path / "demos"
+    assert _invoke(*_demos_cmd(out)).exit_code == 0
+    res = _invoke(*_demos_cmd(out))
+    assert res.exit_code == 0 and "1 already there" in res.output, res.output
+    (out / ".ertchd-out.json").unlink()  # a folder written before the marker existed
+    res = _invoke(*_demos_cmd(out))
+    assert res.exit_code == 0 and "1 already there" in res.output, res.output
+
+
+# ------------------------------------------------------------ a user's demonstrations folder
+def _user_demos(tmp: Path) -> Path:
+    """box_place: three plain CSVs and a camera.json (160x120)."""
+    folder = tmp / "demos" / "box_place"
+    folder.mkdir(parents=True)
+    for k in range(3):
+        (folder / f"take0{k}.csv").write_bytes((SAMPLES / "plain_tracks.csv").read_bytes())
+    _camera_json(folder)
+    return folder
+
+
+def _video(folder: Path, width: int, height: int) -> None:
+    from ertchd.demo import write_video
+
+    write_video([np.zeros((height, width, 3), np.uint8)] * 3, folder / "take09.mp4", fps=30.0)
+
+
+def _csv_rows(folder: Path, edit) -> None:
+    p = folder / "take01.csv"
+    lines = p.read_text().splitlines()
+    edit(lines)
+    p.write_text("\n".join(lines) + "\n")
+
+
+def _bad_byte(path: Path, offset: int) -> bytes:
+    data = path.read_bytes()
+    return data[:offset] + b"\xff" + data[offset + 1:]
+
+
+USER_DEMO_CASES = [
+    (lambda f: (f / "take09.mp4").write_bytes(b""), ("take09.mp4: video file is empty (0 bytes)",)),
+    (lambda f: (f / "take09.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(range(256)) * 8),
+     ("take09.mp4: cannot", "corrupt")),
+    (lambda f: _video(f, 320, 240), ("take09.mp4: frames are 320x240 pixels", "160x120 camera",
+                                     "calibrate the camera")),
+    (lambda f: _csv_rows(f, lambda rows: rows.__setitem__(5, "," + rows[5].split(",", 1)[1])),
+     ("take01.csv", "column 't' has 1 null value")),
+    (lambda f: (f / "take01.csv").write_bytes(_bad_byte(SAMPLES / "plain_tracks.csv", 300)),
+     ("take01.csv: byte 0xff at offset 300 (line", "is not UTF-8", "CSV UTF-8")),
+    (lambda f: _write(f / "demos.json", {"targets": {"take01": 99}}),
+     ("target 99 of 'take01' is not a target of box_place", "targets 0..7")),
+    (lambda f: _write(f / "demos.json", {"targets": {"tak01": 2}}), ("targets names 'tak01'",)),
+]
+
+
+@pytest.mark.parametrize(("damage", "needles"), USER_DEMO_CASES)
+def test_user_demos_are_checked_fully_up_front(damage, needles, tmp_path, isolated_store):
+    from ertchd.demo import UserDemoError, scan_user_demonstrations
+
+    folder = _user_demos(tmp_path)
+    scan_user_demonstrations(folder.parent, ["box_place"])  # the folder as built is fine
+    damage(folder)
+    with pytest.raises(UserDemoError) as info:
+        scan_user_demonstrations(folder.parent, ["box_place"])
+    assert len(info.value.problems) == 1, info.value.problems
+    line = info.value.problems[0]
+    assert "\n" not in line
+    for n in needles:
+        assert n in line, (n, line)
+    out = tmp_path / "run"  # `ertchd run` says the same before any stage
+    res = _invoke("run", "--profile", "tiny", "--demos", folder.parent, "--task", "box_place", "--out", out)
+    _assert_refused(res, 2, needles[0])
+    assert not out.exists()
+
+
+def test_user_csv_with_a_byte_order_mark_is_read(tmp_path):
+    from ertchd.demo import scan_user_demonstrations
+    from ertchd.demo._user import _tracks_of
+
+    folder = _user_demos(tmp_path)
+    (folder / "take01.csv").write_bytes(b"\xef\xbb\xbf" + (SAMPLES / "plain_tracks.csv").read_bytes())
+    spec = scan_user_demonstrations(folder.parent, ["box_place"])["box_place"]
+    demo = next(d for d in spec.demos if d.demo_id == "take01")
+    assert demo.kind == "plain_csv"
+    assert _tracks_of(spec, demo)[0].height == pl.read_csv(SAMPLES / "plain_tracks.csv").height
+
+
+def test_tracker_drops_a_detection_without_size(monkeypatch):
+    from ertchd.demo import _tracker, track_frames
+    from ertchd.demo._tracker import Detection
+
+    cam = _small_camera()
+    real = _tracker.detect_markers
+
+    def zero_radius(frame, markers, settings):
+        found = real(frame, markers, settings)
+        return {j: Detection(j, 80.0, 60.0, 0.0, 40, 0.9) for j in found}
+
+    monkeypatch.setattr(_tracker, "detect_markers", zero_radius)
+    res = track_frames([np.zeros((120, 160, 3), np.uint8)] * 3, cam)
+    assert res.n_valid == 0 and np.isnan(res.radii).all()
+
+
+# ------------------------------------------------------------------------ `python -m flows.serve`
+SERVE_CASES = [
+    (("--cron", "61 * * * *"), ("--cron '61 * * * *' is not a cron schedule", "\"0 2 * * *\"")),
+    (("--cron", "every night"), ("--cron 'every night' is not a cron schedule",)),
+    (("--profile", "huge"), ("--profile: unknown profile 'huge'", "paper, standard, quick, tiny")),
+    (("--profile", "p.json"), ("python -m flows.serve: error: --profile:", "unknown planner 'Foo'")),
+    (("--workers", "0"), ("--workers must be a positive number", "got 0")),
+    (("--seed", "-1"), ("--seed must be an integer >= 0",)),
+    (("--dask-address", "tcp://127.0.0.1:9"), ("tcp://127.0.0.1:9", "no Dask scheduler reachable")),
+]
+
+
+@pytest.mark.parametrize(("args", "needles"), SERVE_CASES)
+def test_serve_checks_what_run_checks_before_serving(args, needles, tmp_path, isolated_store,
+                                                     monkeypatch, capsys):
+    import flows.pipeline
+    import flows.serve
+
+    _write(tmp_path / "p.json", {"name": "bad", "base": "tiny", "planners": ["ERTC-HD", "Foo"]})
+    monkeypatch.chdir(tmp_path)
+    served = []
+    monkeypatch.setattr(flows.pipeline.pipeline, "serve", lambda **kw: served.append(kw))
+    with pytest.raises(SystemExit) as info:
+        flows.serve.main(list(args))
+    assert info.value.code == 2 and served == []
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    for n in needles:
+        assert n in err[0], (n, err[0])
+    flows.serve.main(["--profile", "tiny"])  # good arguments are served
+    assert served and served[0]["cron"] == "0 2 * * *"
