@@ -56,11 +56,12 @@ def check_cron(cron: str) -> str:
 def check_run_inputs(prof: Any, *, until: str = "report", demos: str | os.PathLike | None = None,
                      tracker: str = "marker", scenes: Sequence[str | os.PathLike] | None = None,
                      workers: int = 2, dask_address: str | None = None,
-                     store: str | None = None) -> None:
+                     store: str | None = None, yes: bool = False) -> None:
     """Refuse, before the first stage, what a run of ``prof`` could not use: ``until``, the
-    demonstrations folder, the scene files, ``workers``, the store (default ``ERTCHD_STORE``),
-    ``dask_address`` and every worker of its cluster.  What ``ertchd run`` and ``flows.serve``
-    check before anything runs.
+    demonstrations folder, the scene files, ``workers`` (at most the machine's cores for a local
+    cluster), the run's worst-case size (`check_run_size`; ``yes`` accepts one past a day), the
+    store (default ``ERTCHD_STORE``), ``dask_address`` and every worker of its cluster.  What
+    ``ertchd run`` and ``flows.serve`` check before anything runs.
 
     Raises
     ------
@@ -79,7 +80,8 @@ def check_run_inputs(prof: Any, *, until: str = "report", demos: str | os.PathLi
         from flows.pipeline import load_scenes
 
         load_scenes([str(f) for f in scenes], prof.tasks)
-    check_workers(workers)
+    check_workers(workers, dask_address)
+    check_run_size(prof, workers, yes=yes, dask_address=dask_address)
     store = os.environ["ERTCHD_STORE"] if store is None else store
     check_store(store)
     if dask_address:
@@ -89,11 +91,38 @@ def check_run_inputs(prof: Any, *, until: str = "report", demos: str | os.PathLi
 
 
 # ------------------------------------------------------------------------------ simple checks
-def check_workers(workers: int) -> int:
+MAX_RUN_SECONDS = 86400.0
+"""A local run whose worst case (every trial at its limit) is longer than this needs ``--yes``."""
+
+
+def check_run_size(prof: Any, workers: int, *, yes: bool = False,
+                   dask_address: str | None = None) -> float:
+    """The run's worst-case trial time on ``workers`` local workers (s); refused past
+    `MAX_RUN_SECONDS` unless ``yes`` (a typo such as 1e6 problems must not start a run of
+    years).  A run on a Dask cluster (``dask_address``) is not estimated: its size is the
+    cluster's."""
+    from ertchd.bench import worst_case_seconds
+
+    seconds = worst_case_seconds(prof, workers=workers)
+    if dask_address is None and seconds > MAX_RUN_SECONDS and not yes:
+        raise RunFolderError(
+            f"profile {prof.name!r} may take up to {seconds / 86400:.1f} days of trials on {workers} "
+            f"local worker(s) (every trial at its time limit); add --yes to run it anyway, use a "
+            "smaller profile, or give --dask-address of a cluster")
+    return seconds
+
+
+def check_workers(workers: int, dask_address: str | None = None) -> int:
     """``workers`` if it is a positive integer (0 or -1 would start a cluster with no workers
     and wait forever)."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise RunFolderError(f"--workers must be a positive number of Dask worker processes, got {workers!r}")
+    cores = os.cpu_count() or 1
+    if dask_address is None and workers > cores:
+        # Time limits are wall time: oversubscribed workers would measure a slower machine.
+        raise RunFolderError(f"--workers {workers} is more than this machine's {cores} cores: the "
+                             "planners' time limits are wall time, so the trials would measure a "
+                             f"slower machine; use --workers {cores} or fewer, or --dask-address")
     return workers
 
 

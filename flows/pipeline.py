@@ -121,7 +121,7 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
     from ertchd.bench import get_profile
 
     prof = get_profile(profile)
-    check_workers(workers)
+    check_workers(workers, dask_address)
     if until not in UNTIL:
         raise ValueError(f"until={until!r}: choose one of {', '.join(UNTIL)}")
     user = _scan_demos(demos, prof.tasks, tracker)

@@ -75,7 +75,8 @@ def check_serve_args(args: argparse.Namespace) -> Any:
     prof = check_profile(args.profile)
     if args.seed < 0:
         raise RunFolderError(f"--seed must be an integer >= 0, got {args.seed}")
-    check_run_inputs(prof, workers=args.workers, dask_address=args.dask_address)
+    check_run_inputs(prof, workers=args.workers, dask_address=args.dask_address,
+                     yes=getattr(args, "yes", False))
     return prof
 
 
@@ -90,6 +91,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--overlap", choices=sorted(OVERLAP), default="queue",
                     help="a run due while the previous one still runs: wait for it (queue) or skip it")
     ap.add_argument("--name", default="ertchd-benchmark")
+    ap.add_argument("--yes", action="store_true",
+                    help="serve a profile whose worst case on the local workers is past a day")
     args = ap.parse_args(argv)
     try:
         check_serve_args(args)

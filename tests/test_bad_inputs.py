@@ -71,7 +71,8 @@ def _write(path: Path, obj: object) -> Path:
 
 
 PROFILE_CASES = [
-    ({"base": "tiny", "planners": ["ERTC-HD", "Foo"]}, "unknown planner 'Foo'", "ERTC-HD, ERTC-HD-query, ERTC-line, ERTC-RRTC"),
+    ({"base": "tiny", "planners": ["ERTC-HD", "Foo"]}, "unknown planner 'Foo'",
+     "ERTC-HD, ERTC-HD-query, ERTC-line, ERTC-RRTC"),
     ({"base": "tiny", "tasks": ["shelf_pik"], "time_limits": {"shelf_pik": 2}}, "unknown task 'shelf_pik'",
      "shelf_pick, box_place, hook_hang"),
     ({"base": "tiny", "tasks": ["shelf_pik"]}, "unknown task 'shelf_pik'", "known:"),
@@ -82,6 +83,18 @@ PROFILE_CASES = [
     ({"base": "nope"}, "unknown base 'nope'", "paper, standard, quick, tiny"),
     ({"base": "missing.json"}, "base file", "missing.json does not exist"),
     ({"base": "p.json"}, "base cycle", "p.json"),  # the file is its own base
+    # runs that would never end (issue 25, item 8): a bound per field, named with its value
+    ({"base": "tiny", "repeats": 1e9}, "repeats = 1000000000.0 is above its bound 1000", "UPPER_BOUNDS"),
+    ({"base": "tiny", "problems": 1e9}, "problems = 1000000000 is above its bound 1000", "smaller"),
+    ({"base": "tiny", "experiences": 1e9}, "experiences = 1000000000.0 is above its bound", "smaller"),
+    ({"base": "tiny", "trials_per_target": 1e9}, "trials_per_target = 1000000000.0 is above", "100"),
+    ({"base": "tiny", "time_limits": {t: 1e300 for t in ("shelf_pick", "box_place", "hook_hang")}},
+     "time_limits = 1e+300 is above its bound 3600", "smaller"),
+    ({"base": "tiny", "time_limits": {t: 1e-9 for t in ("shelf_pick", "box_place", "hook_hang")}},
+     "time limits must be at least 0.01 s", "1e-09"),
+    ({"base": "tiny", "rrtc_budget": 1e12}, "rrtc_budget = 1000000000000.0 is above its bound", "604800"),
+    ({"base": "tiny", "ertc_radius": 1e6}, "ertc_radius = 1000000.0 is above its bound 100", "smaller"),
+    ({"base": "tiny", "repeats": 1000, "problems": 1000}, "may take up to", "add --yes"),
 ]
 
 
@@ -92,6 +105,29 @@ def test_run_refuses_bad_profiles_before_any_stage(profile, name, known, tmp_pat
     res = _invoke("run", "--profile", prof, "--out", out)
     _assert_refused(res, 2, name, known)
     assert not out.exists() and not isolated_store.exists()
+
+
+def test_run_refuses_more_local_workers_than_cores(tmp_path, isolated_store):
+    import os
+
+    cores = os.cpu_count() or 1
+    res = _invoke("run", "--profile", "tiny", "--workers", cores + 10, "--out", tmp_path / "run")
+    _assert_refused(res, 2, f"--workers {cores + 10} is more than this machine's {cores} cores",
+                    f"use --workers {cores} or fewer")
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_run_past_a_day_is_estimated_and_needs_yes():
+    from ertchd.bench import get_profile
+    from flows._checks import MAX_RUN_SECONDS, check_run_size
+    from flows._rundir import RunFolderError
+
+    paper = get_profile("paper")  # 7 planners x 20 repeats x ~320 problems: days on 2 workers
+    with pytest.raises(RunFolderError, match=r"may take up to \d+\.\d days .* add --yes"):
+        check_run_size(paper, 2)
+    assert check_run_size(paper, 2, yes=True) > MAX_RUN_SECONDS
+    assert check_run_size(paper, 2, dask_address="tls://10.0.0.1:8786") > 0  # a cluster's own size
+    assert check_run_size(get_profile("quick"), 2) < MAX_RUN_SECONDS
 
 
 def test_profile_base_cycle_through_two_files_and_relative_base(tmp_path, monkeypatch):

@@ -12,7 +12,9 @@ import math
 from typing import Any
 
 __all__ = [
+    "UPPER_BOUNDS",
     "ertc_fracs",
+    "ertc_radius",
     "name_list",
     "norm_count",
     "positive",
@@ -23,6 +25,32 @@ __all__ = [
     "time_limit_scale",
     "time_limits",
 ]
+
+
+UPPER_BOUNDS: dict[str, float] = {
+    "problems": 1000,          # per task and condition; the paper: 100
+    "repeats": 1000,           # the paper: 20
+    "chunk_size": 10_000,
+    "trials_per_target": 100,  # the paper: 10
+    "experiences": 10_000,     # the paper: 100
+    "rrtc_experiences": 10_000,
+    "rrtc_time_limit": 3600.0,
+    "rrtc_budget": 7 * 86400.0,
+    "ertc_radius": 100.0,      # rad; the authors: 10, OMPL: 5
+    "time_limit_scale": 100.0,
+    "time_limits": 3600.0,     # s per trial; the paper: 60 / 20 / 60
+}
+"""The largest value each field takes: far above any protocol (the paper's in the comments),
+low enough that a typo (1e9 repeats, a 1e300 s limit) is refused before anything runs."""
+MIN_TIME_LIMIT = 0.01
+"""Shortest trial time limit, s: below it no planner finishes even its set-up."""
+
+
+def _at_most(profile: str, attr: str, value: float) -> None:
+    hi = UPPER_BOUNDS[attr]
+    if value > hi:
+        raise ValueError(f"profile {profile!r}: {attr} = {value!r} is above its bound {hi:g}; "
+                         "choose a smaller value (the bounds: ertchd.bench._profile_fields.UPPER_BOUNDS)")
 
 
 def norm_count(value: Any, where: str) -> int | None:
@@ -84,13 +112,19 @@ def problem_counts(profile: str, problems: Any, tasks: tuple[str, ...],
                     f"{cond!r}; conditions are {list(conditions)}"
                 )
         norm[task] = {c: norm_count(v, f"profile {profile!r} {task}/{c}") for c, v in per_cond.items()}
+        for n in norm[task].values():
+            if n is not None:
+                _at_most(profile, "problems", n)
     return norm
 
 
 def positive_int(profile: str, attr: str, value: Any) -> int:
     """``value`` as an int if it is a whole number >= 1 (not a bool)."""
-    if isinstance(value, bool) or int(value) != value or value < 1:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) \
+            or int(value) != value or value < 1:
         raise ValueError(f"profile {profile!r}: {attr} must be a positive integer, got {value!r}")
+    if attr in UPPER_BOUNDS:
+        _at_most(profile, attr, value)
     return int(value)
 
 
@@ -98,6 +132,7 @@ def rrtc_time_limit(profile: str, value: Any) -> float:
     """``rrtc_time_limit`` as a float if it is finite and > 0."""
     if not (math.isfinite(float(value)) and value > 0):
         raise ValueError(f"profile {profile!r}: rrtc_time_limit must be > 0, got {value!r}")
+    _at_most(profile, "rrtc_time_limit", float(value))
     return float(value)
 
 
@@ -109,7 +144,13 @@ def rrtc_budget(profile: str, value: Any) -> float | None:
             or not (math.isfinite(value) and value > 0):
         raise ValueError(f"profile {profile!r}: rrtc_budget must be > 0 seconds or null, "
                          f"got {value!r}")
+    _at_most(profile, "rrtc_budget", float(value))
     return float(value)
+
+
+def ertc_radius(profile: str, value: float) -> None:
+    """ERTC's tube radius: at most `UPPER_BOUNDS`' (a positive number is checked before)."""
+    _at_most(profile, "ertc_radius", value)
 
 
 def ertc_fracs(profile: str, min_frac: float, max_frac: float) -> None:
@@ -128,6 +169,7 @@ def time_limit_scale(profile: str, value: Any) -> float:
     scale = float(value)
     if not math.isfinite(scale) or scale <= 0:
         raise ValueError(f"profile {profile!r}: time_limit_scale must be > 0, got {value!r}")
+    _at_most(profile, "time_limit_scale", scale)
     return scale
 
 
@@ -140,4 +182,10 @@ def time_limits(profile: str, value: Any, tasks: tuple[str, ...]) -> dict[str, f
     bad = {k: v for k, v in limits.items() if not math.isfinite(v) or v <= 0}
     if bad:
         raise ValueError(f"profile {profile!r}: time limits must be finite and > 0, got {bad}")
+    short = {k: v for k, v in limits.items() if v < MIN_TIME_LIMIT}
+    if short:
+        raise ValueError(f"profile {profile!r}: time limits must be at least {MIN_TIME_LIMIT} s, "
+                         f"got {short}")
+    for v in limits.values():
+        _at_most(profile, "time_limits", v)
     return limits

@@ -192,6 +192,7 @@ class Profile:
         set_(self, "rrtc_budget", check.rrtc_budget(name, self.rrtc_budget))
         for attr in ("ertc_radius", "ertc_min_frac", "ertc_max_frac"):
             set_(self, attr, check.positive(name, attr, getattr(self, attr)))
+        check.ertc_radius(name, self.ertc_radius)
         check.ertc_fracs(name, self.ertc_min_frac, self.ertc_max_frac)
         set_(self, "time_limit_scale", check.time_limit_scale(name, self.time_limit_scale))
         set_(self, "time_limits", check.time_limits(name, self.time_limits, self.tasks))

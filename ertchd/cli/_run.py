@@ -51,6 +51,9 @@ def run(
                                                           "seed recorded there.")] = False,
     verbose: Annotated[bool, typer.Option("--verbose", help="Show Prefect's and Dask's own log "
                                                             "lines.")] = False,
+    yes: Annotated[bool, typer.Option("--yes", help="Run a profile whose worst case (every trial "
+                                                    "at its limit) on the local workers is past a "
+                                                    "day.")] = False,
 ) -> None:
     """The whole pipeline as a Prefect flow run, on the built-in data or your own (--demos).
 
@@ -72,7 +75,7 @@ def run(
 
     try:
         profile_arg, seed, prof = _run_settings(profile, out, seed, resume, task)
-        _check_run_inputs(prof, until, demos, tracker, scene, workers, dask_address)
+        _check_run_inputs(prof, until, demos, tracker, scene, workers, dask_address, yes)
         out = _run_dir(out, prof.name)
         check_run_dir(out, prof.to_dict(), seed)
         lock = RunLock(out).acquire()
@@ -146,9 +149,11 @@ def _run_settings(profile: str | None, out: Path | None, seed: int | None, resum
 
 
 def _check_run_inputs(prof: Any, until: str, demos: Path | None, tracker: TrackBackend,
-                      scene: list[Path] | None, workers: int, dask_address: str | None) -> None:
+                      scene: list[Path] | None, workers: int, dask_address: str | None,
+                      yes: bool = False) -> None:
     """Refuse, before the first stage, what the run could not use: ``--until``, ``--demos``,
-    ``--scene``, ``--workers``, the store, ``--dask-address`` and every worker of its cluster.
+    ``--scene``, ``--workers``, a run past a day without ``--yes``, the store,
+    ``--dask-address`` and every worker of its cluster.
 
     The checks are :func:`flows._checks.check_run_inputs`, which ``flows.serve`` shares.
 
@@ -162,7 +167,7 @@ def _check_run_inputs(prof: Any, until: str, demos: Path | None, tracker: TrackB
     from flows._checks import check_run_inputs
 
     check_run_inputs(prof, until=until, demos=demos, tracker=tracker.value, scenes=scene,
-                     workers=workers, dask_address=dask_address)
+                     workers=workers, dask_address=dask_address, yes=yes)
 
 
 def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_args: dict[str, Any],
