@@ -66,3 +66,66 @@ def test_kill_during_trials(tmp_path):
     time.sleep(1.0)
     alive = [p for p in family if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
     assert not alive, [" ".join(p.cmdline())[:80] for p in alive]
+
+
+def test_kill_9_of_the_run_leaves_no_process_behind(tmp_path):
+    """``kill -9`` of ``ertchd run`` runs nothing in it: its watchdog ends Prefect's server and
+    the local cluster's processes within seconds (issue 25, item 4)."""
+    from ertchd._watchdog import GRACE_SECONDS, POLL_SECONDS
+
+    write_user_demos(tmp_path / "demos", "box_place", 3, 0, seed=0, duration=(2.0, 2.5))
+    (tmp_path / "p.json").write_text(json.dumps(PROFILE))
+    env = os.environ | {"ERTCHD_HOME": str(tmp_path / "home")}
+    for key in ("PREFECT_HOME", "ERTCHD_STORE", "PREFECT_API_URL"):
+        env.pop(key, None)
+    cmd = [sys.executable, "-m", "ertchd.cli", "run", "--profile", "p.json", "--demos", "demos",
+           "--out", "run", "--workers", "1"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    lines: list[str] = []
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        lines.append(line)
+        if "planning trials" in line:
+            break
+    assert any("planning trials" in ln for ln in lines), "".join(lines)
+    time.sleep(2.0)
+    family = psutil.Process(proc.pid).children(recursive=True)
+    watchdogs = [p for p in family if "ertchd._watchdog" in " ".join(p.cmdline())]
+    assert len(watchdogs) == 1 and len(family) > 2, [" ".join(p.cmdline())[:80] for p in family]
+    proc.kill()
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 4 * POLL_SECONDS + GRACE_SECONDS + 10.0
+    alive = family
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.5)
+        alive = [p for p in family if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    assert not alive, [" ".join(p.cmdline())[:80] for p in alive]
+
+
+def test_the_watchdog_ends_the_children_of_a_dead_parent():
+    """The mechanism alone: a parent with a child and a grandchild is SIGKILLed; both go."""
+    code = ("import subprocess, sys, time\n"
+            "from ertchd._watchdog import watch_parent\n"
+            "watch_parent()\n"
+            "subprocess.Popen([sys.executable, '-c', 'import subprocess, sys, time; "
+            "subprocess.Popen([sys.executable, \"-c\", \"import time; time.sleep(600)\"]); "
+            "time.sleep(600)'])\n"
+            "print('ready', flush=True); time.sleep(600)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout.readline().strip() == "ready"
+    deadline = time.monotonic() + 30
+    family: list[psutil.Process] = []
+    while time.monotonic() < deadline and len(family) < 3:  # watchdog, child, grandchild
+        time.sleep(0.2)
+        family = psutil.Process(parent.pid).children(recursive=True)
+    sleepers = [p for p in family if "sleep(600)" in " ".join(p.cmdline())]
+    assert len(sleepers) == 2, [" ".join(p.cmdline())[:60] for p in family]
+    time.sleep(2.0)  # the watchdog has started and recorded the grandchild
+    parent.kill()
+    parent.wait(timeout=10)
+    gone, alive = psutil.wait_procs(sleepers, timeout=15)
+    assert not alive and len(gone) == 2

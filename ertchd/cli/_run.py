@@ -191,8 +191,13 @@ def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_arg
         raise CliError(str(exc)) from None
     from prefect.exceptions import TerminationSignal
 
+    from ertchd._watchdog import watch_parent
     from flows.pipeline import pipeline  # Prefect is imported only here: the library never needs it
 
+    # A `kill -9` of this process runs nothing here: the watchdog, a process of its own, then
+    # ends Prefect's server, the stage workers and the Dask cluster within seconds.  Ended
+    # normally (or stopped), this process cleans up itself and sends the watchdog away.
+    watchdog = watch_parent()
     try:
         with _stop_on_signals(stopped), progress_board():
             return pipeline(**flow_args)
@@ -202,7 +207,10 @@ def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_arg
         # Prefect has recorded the crash by now; what is left is its exit-time clean-up,
         # which logs and can take seconds: stop its server here and leave with one line.
         lock.release()
+        watchdog.terminate()
         _exit_stopped(stopped)
+    finally:
+        watchdog.terminate()
 
 
 def _print_outputs(result: dict[str, Any]) -> None:
