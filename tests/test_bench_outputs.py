@@ -160,8 +160,14 @@ def test_markdown_claims_carry_n():
     hidden = md.split("**Not shown (too little evidence):**")[1]
     assert "ERTC-HD has the highest success rate in shelf_pick / condition1: 100 % (n = 6)" in holds
     assert "condition2" not in holds
-    assert "ERTC-HD has the highest success rate in shelf_pick / condition2: 100 % (n = 2)" in hidden
-    assert "ERTC-HD: n = 2 < 5" in hidden
+    # the statements hidden for too few runs are one sentence naming the profile that has enough
+    assert "ERTC-HD has the highest success rate in shelf_pick / condition2" not in md
+    assert "n = 2 < 5" not in md
+    assert ("3 statements comparing cells are not shown because a cell they compare has fewer than 5 "
+            "runs (this run: 2–6 per planner and cell); the `standard` profile has at least 5 runs per "
+            "cell and gives conclusions (`ertchd run --profile standard`).") in hidden
+    # what is hidden for another reason is still a bullet of its own
+    assert "- Time reduction of ERTC-HD vs RRT-Connect, shelf_pick" in hidden
     claims = [ln for ln in md.split("## Where we differ")[1].splitlines() if ln.startswith("- ")]
     assert claims and all("n = " in ln for ln in claims if "%" in ln or " s " in ln)
     assert "| n (runs behind ours) |" in md and "| n (ours vs baseline) |" in md
@@ -347,7 +353,7 @@ def test_report_places_paper_numbers_and_differences(table):
 def test_claims_with_enough_runs_hold_or_differ(table10):
     s = summary(table10)
     d = where_we_differ(s, time_reduction(s), significance(table10))
-    assert set(d) == {"holds", "differs", "not shown", "bugs", "not measured"}
+    assert set(d) == {"holds", "differs", "not shown", "bugs", "not measured", "too few runs"}
     assert any(x.startswith("ERTC-HD has the highest success rate") and "(n = 10)" in x for x in d["holds"])
     # a table where the paper's ordering fails: RRT-Connect beats ERTC-HD everywhere
     flipped = table10.with_columns(

@@ -14,7 +14,7 @@ from typing import Any
 
 import polars as pl
 
-from ._format import lookup, num, pct, pvalue, reduction, sec, task_order
+from ._format import lookup, num, pct, pvalue, reduction, reduction_text, sec, task_order
 from ._paper import ALPHA, MIN_RUNS, MOSTLY_FAILS, PAPER_RESULTS, REDUCTION_GAP, SUCCESS_GAP, TIME_RATIO
 
 __all__ = ["where_we_differ"]
@@ -55,6 +55,7 @@ class _Claims:
     not_shown: list[str] = field(default_factory=list)
     bugs: list[str] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
+    few_runs: list[str] = field(default_factory=list)
 
     @property
     def tasks(self) -> list[str]:
@@ -86,8 +87,12 @@ class _Claims:
             for r in few
         )
 
-    def hide(self, text: str, reason: str) -> None:
+    def hide(self, text: str, reason: str, few_runs: bool = False) -> None:
+        """File ``text`` under "not shown" with ``reason``; ``few_runs``: the reason is that
+        a cell has fewer than `min_runs` runs (the report sums those up in one sentence)."""
         self.not_shown.append(f"{text} — {reason}.")
+        if few_runs:
+            self.few_runs.append(self.not_shown[-1])
 
     def as_dict(self) -> dict[str, list[str]]:
         return {
@@ -96,6 +101,7 @@ class _Claims:
             "not shown": self.not_shown,
             "bugs": self.bugs,
             "not measured": self.missing,
+            "too few runs": self.few_runs,
         }
 
 
@@ -150,7 +156,7 @@ def _highest_success(
         who = ", ".join(f"{r['planner']} {_pn(r)}" for r in better.iter_rows(named=True))
         txt = f"{c.ours} does not have the highest success rate in {where}: {_pn(me)} vs {who}"
         if few:
-            c.hide(txt, few)
+            c.hide(txt, few, few_runs=True)
         else:
             c.differs.append(txt + ".")
         return
@@ -160,7 +166,7 @@ def _highest_success(
         f", tied with {tied}" if tied else ""
     )
     if few:
-        c.hide(txt, few)
+        c.hide(txt, few, few_runs=True)
     elif _zero(me["success_rate"]):
         c.hide(txt, "tie at 0 %")
     else:
@@ -176,7 +182,7 @@ def _lowest_time(
         txt = f"{c.ours} has the lowest mean time in {where}: {_tn(me)}"
         reason = few or c.too_few_successes(me)
         if reason:
-            c.hide(txt, reason)
+            c.hide(txt, reason, few_runs=bool(few))
         else:
             c.holds.append(txt + ".")
         return
@@ -184,40 +190,51 @@ def _lowest_time(
     txt = f"{c.ours} is not the fastest in {where}: {_tn(me)} vs {who}"
     reason = few or c.too_few_successes(*faster.iter_rows(named=True))
     if reason:
-        c.hide(txt, reason)
+        c.hide(txt, reason, few_runs=bool(few))
     else:
         c.differs.append(txt + ".")
 
 
 def _ertchd_condition1(c: _Claims) -> None:
-    """ERTC-HD's condition-1 success rate and mean time are the paper's (within the thresholds)."""
+    """ERTC-HD's condition-1 success rate, and its mean time over successful runs, are the
+    paper's (within the thresholds), each judged on its own.
+
+    The time is the mean over successes: a mean over all runs with failures at the limit
+    would put a cell without successes beside the paper's time as if it were a time.
+    """
     for task, ref in c.paper.get("ertchd_condition1", {}).items():
         me = c.row(task, "condition1", c.ours)
         if me is None:
             continue
-        s, t = num(me["success_rate"]), num(me["mean_time_all"])
-        txt = (
-            f"{c.ours} condition 1, {task}: {pct(s)} in {sec(t)} (n = {int(me['n'])}; paper "
-            f"{pct(ref['success'])} in {sec(ref['time_s'])})"
-        )
+        where = f"{c.ours} condition 1, {task}"
+        s, k = num(me["success_rate"]), int(me["n_success"])
         few = c.too_few(me)
+        txt = f"{where}: success {_pn(me)}; paper {pct(ref['success'])}"
         if few:
-            c.hide(txt, few)
-            continue
-        ok_s = s is not None and abs(s - ref["success"]) <= SUCCESS_GAP
-        ok_t = t is not None and t > 0 and 1 / TIME_RATIO <= t / ref["time_s"] <= TIME_RATIO
-        if ok_s and ok_t:
+            c.hide(txt, few, few_runs=True)
+        elif s is not None and abs(s - ref["success"]) <= SUCCESS_GAP:
             c.holds.append(txt + ".")
         else:
-            c.differs.append(
-                txt + f": differs by more than {100 * SUCCESS_GAP:.0f} pp in success"
-                f" or a factor {TIME_RATIO:g} in time."
-            )
+            c.differs.append(txt + f": differs by more than {100 * SUCCESS_GAP:.0f} pp.")
+        t = num(me["mean_time_success"])
+        txt = (
+            f"{where}: mean time over successes {sec(t)} (n = {int(me['n'])}, {k} "
+            f"success{'' if k == 1 else 'es'}); paper {sec(ref['time_s'])}"
+        )
+        reason = few or c.too_few_successes(me)
+        if reason:
+            c.hide(txt, reason, few_runs=bool(few))
+        elif t is not None and t > 0 and 1 / TIME_RATIO <= t / ref["time_s"] <= TIME_RATIO:
+            c.holds.append(txt + ".")
+        else:
+            c.differs.append(txt + f": differs by more than a factor {TIME_RATIO:g}.")
 
 
 def _gmrrrt_drop(c: _Claims) -> None:
     """GMR-RRT's success rate drops from condition 2 (motion capture) to condition 1 (RGB)."""
     for task, ref in c.paper.get("gmrrrt_success", {}).items():
+        if task not in c.tasks:
+            continue
         c1, c2 = c.row(task, "condition1", "GMR-RRT"), c.row(task, "condition2", "GMR-RRT")
         if c1 is None or c2 is None:
             c.missing.append(f"GMR-RRT condition 1 and 2 in {task}")
@@ -229,7 +246,7 @@ def _gmrrrt_drop(c: _Claims) -> None:
         )
         few = c.too_few(c1, c2)
         if few:
-            c.hide(txt, few)
+            c.hide(txt, few, few_runs=True)
         elif _zero(s1) and _zero(s2):
             c.hide(txt, "tie at 0 %")
         elif s1 is not None and s2 is not None and s1 < s2:
@@ -242,18 +259,21 @@ def _time_reductions(c: _Claims) -> None:
     """ERTC-HD's condition-1 time reductions are the paper's (both planners need successes)."""
     for base, per_task in c.paper.get("reduction_condition1", {}).items():
         for task, ref in per_task.items():
+            if task not in c.tasks:
+                continue
             red = reduction(c.reductions, task, base)
             me, other = c.row(task, "condition1", c.ours), c.row(task, "condition1", base)
             if red is None or me is None or other is None:
                 c.missing.append(f"time reduction vs {base} in {task}")
                 continue
             txt = (
-                f"Time reduction of {c.ours} vs {base}, {task}, condition 1: {pct(red)} "
+                f"Time reduction of {c.ours} vs {base}, {task}, condition 1: {reduction_text(red)} "
                 f"({_tn(me)} vs {_tn(other)}; paper {pct(ref)})"
             )
-            reason = c.too_few(me, other) or c.too_few_successes(me, other)
+            few = c.too_few(me, other)
+            reason = few or c.too_few_successes(me, other)
             if reason:
-                c.hide(txt, reason)
+                c.hide(txt, reason, few_runs=bool(few))
             elif red <= 0:
                 c.differs.append(txt + f": {c.ours} is not faster.")
             elif abs(red - ref) > REDUCTION_GAP:
@@ -275,7 +295,7 @@ def _rrtc_mostly_fails(c: _Claims) -> None:
             txt = f"{c.rrtc} in {task} / {cond}: success {_pn(r)}"
             few = c.too_few(r)
             if few:
-                c.hide(txt, few)
+                c.hide(txt, few, few_runs=True)
             elif s < MOSTLY_FAILS:
                 c.holds.append(
                     txt + f" (almost always fails, < {100 * MOSTLY_FAILS:.0f} %, as in the paper)."
@@ -295,7 +315,7 @@ def _rrtc_beats_gmrrrt(c: _Claims) -> None:
     txt = f"{c.rrtc} vs GMR-RRT in box_place / condition 1: {_pn(a)} vs {_pn(b)}"
     few = c.too_few(a, b)
     if few:
-        c.hide(txt, few)
+        c.hide(txt, few, few_runs=True)
     elif _zero(a["success_rate"]) and _zero(b["success_rate"]):
         c.hide(txt, "tie at 0 %")
     elif a["success_rate"] > b["success_rate"]:
@@ -317,7 +337,7 @@ def _peer_check(c: _Claims) -> None:
             )
             few = c.too_few(a, b)
             if few:
-                c.hide(txt, few)
+                c.hide(txt, few, few_runs=True)
             else:
                 c.differs.append(txt + " success.")
 
@@ -340,7 +360,7 @@ def _not_significant(c: _Claims) -> None:
         if shown:
             c.differs.append(head + ", ".join(shown) + ".")
         if hidden:
-            c.hide(head + ", ".join(hidden), f"fewer than {c.min_runs} runs per planner")
+            c.hide(head + ", ".join(hidden), f"fewer than {c.min_runs} runs per planner", few_runs=True)
 
 
 #: The claims in report order.
@@ -379,7 +399,8 @@ def where_we_differ(
     number carries its number of runs (``"99 % (n = 20)"``).
 
     The claims, in order: the time limits are the paper's; planner bugs (paths failing the
-    re-check); ERTC-HD best in every cell (success, then time); ERTC-HD's condition-1 numbers;
+    re-check); ERTC-HD best in every cell (success, then time); ERTC-HD's condition-1 success
+    and its mean time over successes;
     GMR-RRT's drop from condition 2 to 1; the time reductions; RRTC almost always fails in
     tasks 1 and 3; RRTC beats GMR-RRT in task 2; our RRT-Connect against OMPL's; time
     differences that are not significant.
@@ -401,7 +422,10 @@ def where_we_differ(
     -------
     dict
         ``{"holds": [...], "differs": [...], "not shown": [...], "bugs": [...],
-        "not measured": [...]}``.
+        "not measured": [...], "too few runs": [...]}``; "too few runs" is the part of
+        "not shown" hidden because a cell has fewer than ``min_runs`` runs (the report says
+        so in one sentence instead of a line each).  Claims are made only about the tasks
+        that ran.
     """
     c = _Claims(summary_df, reductions, significance_df, paper, meta or {}, ours, rrtc, int(min_runs))
     for claim in _CLAIMS:

@@ -19,6 +19,7 @@ __all__ = [
     "planner_order",
     "pvalue",
     "reduction",
+    "reduction_text",
     "sec",
     "task_label",
     "task_order",
@@ -58,6 +59,18 @@ def sec(v: Any, digits: int | None = None) -> str:
     if digits is None:
         digits = 1 if abs(v) >= 1.0 or v == 0.0 else max(1, 1 - math.floor(math.log10(abs(v))))
     return f"{v:.{digits}f} s"
+
+
+def reduction_text(v: Any) -> str:
+    """A time reduction ``1 - t_ours / t_other`` in words: ``"76 %"`` when ours is faster,
+    ``"5.9× slower"`` when it is not (``-4.93`` is ``t_ours = 5.93 t_other``); ``"–"`` when missing.
+    """
+    v = num(v)
+    if v is None:
+        return "–"
+    if v >= 0:
+        return pct(v)
+    return f"{1 - v:.1f}× slower"
 
 
 def pvalue(v: Any) -> str:

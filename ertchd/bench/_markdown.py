@@ -1,7 +1,9 @@
-"""The Markdown benchmark report: run, results (Fig. 8), the paper beside ours, tests, differences.
+"""The Markdown benchmark report: run and conditions, results (Fig. 8), the human prior, the
+paper beside ours, tests, differences.
 
-`markdown_report` joins one function per section, in report order: `_run_section`,
-`_results_section`, `_paper_section`, `_significance_section`, `_differences_section`.
+`markdown_report` joins one function per section, in report order: `_run_section` (with
+`_conditions_text`), `_results_section` (with `_direct_motion_text`), `_ablation_section`,
+`_paper_section`, `_significance_section`, `_differences_section`.
 """
 
 from __future__ import annotations
@@ -11,12 +13,17 @@ from typing import Any
 
 import polars as pl
 
+from ertchd.tasks import TASK_NAMES
+
 from ._ablation import ABLATION_OF, prior_verdicts
 from ._claims import where_we_differ
-from ._format import COND_LABEL, lookup, pct, pvalue, reduction, sec, task_order
+from ._figure import fig8_caption, times_caption
+from ._format import COND_LABEL, lookup, num, pct, pvalue, reduction, reduction_text, sec, task_order
 from ._paper import ALPHA, MIN_RUNS, PAPER_RESULTS
+from ._profiles import CONDITION2_PROBLEMS, PROFILES, worst_case_seconds
+from ._stats import with_outcomes
 
-__all__ = ["markdown_report"]
+__all__ = ["conclusive_profile", "direct_motion_problems", "markdown_report"]
 
 #: Metadata keys the run section shows in its own words or leaves out; the rest it lists as is.
 _KNOWN_META = frozenset(
@@ -32,11 +39,24 @@ _KNOWN_META = frozenset(
         "workers",
         "version",
         "commit",
+        "commit_dirty",
+        "code",
+        "demonstrations",
+        "demos_folder",
+        "scenes",
+        "report_written_at",
         "planner_settings",
         "setup",
         "cpuinfo",
         "hostname",
     }
+)
+
+#: OMPL's Planner Arena, where ``arena.db`` opens (one sentence of the results section).
+ARENA_SENTENCE = (
+    "**Planner Arena:** `arena.db` holds every trial in OMPL's benchmark database layout; open it "
+    "by uploading it at http://plannerarena.org, or locally with OMPL's `plannerarena` script "
+    "(or `docker run --rm -p 8888:8888 mmoll/plannerarena`) and uploading it at http://127.0.0.1:8888."
 )
 
 
@@ -46,6 +66,8 @@ def markdown_report(
     significance_df: pl.DataFrame,
     paper_numbers: Mapping[str, Any] = PAPER_RESULTS,
     meta: Mapping[str, Any] | None = None,
+    trials: pl.DataFrame | None = None,
+    times_figure: bool = False,
 ) -> str:
     """The benchmark report: run metadata, results, the paper's numbers beside ours, tests, differences.
 
@@ -57,8 +79,15 @@ def markdown_report(
         `PAPER_RESULTS` or the same structure.
     meta : mapping, optional
         ``profile`` (name or dict), ``seed``, ``machine`` (`machine_info`), ``time_limits``,
-        ``started_at`` / ``finished_at``, ``wall_time_s``, ``n_trials``, ``version``, anything else
-        is listed as is.
+        ``commit`` (git; ``commit_dirty``: uncommitted changes), ``code`` (the library
+        digest), ``demos_folder`` / ``demonstrations`` (a ``--demos`` run), ``scenes`` (the
+        tasks with a user's scene), ``started_at`` / ``finished_at``, ``wall_time_s``,
+        ``n_trials``, ``version``; anything else is listed as is.
+    trials : polars.DataFrame, optional
+        The trial table: with it the report flags the problems a direct motion solves
+        (`direct_motion_problems`).
+    times_figure : bool
+        Show ``times.png`` (`write_report` writes it) below Fig. 8.
     """
     meta = dict(meta or {})
     all_sig = significance_df
@@ -67,11 +96,56 @@ def markdown_report(
     return "\n".join(
         ["# ERTC-HD benchmark report", ""]
         + _run_section(summary_df, paper_numbers, meta)
-        + _results_section(summary_df)
+        + _results_section(summary_df, trials, times_figure)
         + _ablation_section(summary_df, all_sig)
         + _paper_section(summary_df, reductions, paper_numbers)
         + _significance_section(significance_df)
-        + _differences_section(diff)
+        + _differences_section(diff, summary_df, meta)
+    )
+
+
+def conclusive_profile(min_runs: int = MIN_RUNS) -> str | None:
+    """The built-in profile with the least worst-case time that has at least ``min_runs`` runs
+    in every cell (``"standard"``), or None.
+
+    Problems the profile leaves at "all" count as the set's size (100 in condition 1, a
+    problem per target in condition 2).
+    """
+    best: tuple[float, str] | None = None
+    for name, prof in PROFILES.items():
+        runs = [
+            (prof.n_problems(t, c) or (CONDITION2_PROBLEMS.get(t, 100) if c == "condition2" else 100))
+            * prof.repeats
+            for t in prof.tasks
+            for c in prof.conditions
+        ]
+        if runs and min(runs) >= min_runs:
+            cost = worst_case_seconds(prof)
+            if best is None or cost < best[0]:
+                best = (cost, name)
+    return None if best is None else best[1]
+
+
+def direct_motion_problems(trials: pl.DataFrame) -> pl.DataFrame:
+    """The problems a direct motion solves: some planner's successful path has at most two
+    waypoints, i.e. the straight joint-space line from start to goal is collision free.
+
+    Returns
+    -------
+    polars.DataFrame
+        task, condition, problem_id, planners (sorted list of the planners that returned such
+        a path); one row per problem, in task, condition and problem order.
+    """
+    if trials.height == 0:
+        return pl.DataFrame(
+            schema={"task": pl.String, "condition": pl.String, "problem_id": pl.String,
+                    "planners": pl.List(pl.String)}
+        )
+    direct = with_outcomes(trials).filter(pl.col("success") & (pl.col("n_waypoints") <= 2))
+    return (
+        direct.group_by(["task", "condition", "problem_id"])
+        .agg(pl.col("planner").unique().sort().alias("planners"))
+        .sort(["task", "condition", "problem_id"])
     )
 
 
@@ -81,11 +155,17 @@ def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(out)
 
 
-def _problems_text(problems: Any) -> str:
-    """Problems per task & condition: one number if all cells agree, else ``task/cond: n`` each."""
+def _problems_text(problems: Any, tasks: Sequence[str] = ()) -> str:
+    """Problems per task & condition: one number if all cells agree, else ``task/cond: n`` each
+    (``None``: all of the set); only ``tasks`` (all when empty)."""
     if not isinstance(problems, Mapping):
-        return str(problems)
-    cells = {f"{t}/{c}": n for t, pc in problems.items() for c, n in dict(pc).items()}
+        return "all" if problems is None else str(problems)
+    cells = {
+        f"{t}/{c}": "all" if n is None else n
+        for t, pc in problems.items()
+        if not tasks or t in tasks
+        for c, n in dict(pc).items()
+    }
     values = set(map(str, cells.values()))
     if len(values) == 1:
         return values.pop()
@@ -103,12 +183,21 @@ def _machine_text(machine: Mapping[str, Any]) -> str:
 def _run_section(
     summary_df: pl.DataFrame, paper_numbers: Mapping[str, Any], meta: Mapping[str, Any]
 ) -> list[str]:
-    """Profile, seeds, trials, limits, machine, timings, other metadata, the paper's hardware."""
+    """Profile, code, demonstrations, tasks, seeds, trials, limits, machine, timings, other
+    metadata, the paper's hardware; then what condition 1 and 2 are."""
     prof = meta.get("profile")
     prof_name = prof.get("name") if isinstance(prof, Mapping) else prof
     machine = meta.get("machine") or {}
+    tasks = task_order(summary_df)
     info = [
         ("profile", str(prof_name or "–")),
+        ("code", _code_text(meta)),
+        ("demonstrations", _demos_text(meta)),
+        ("tasks", _tasks_text(tasks)),
+    ]
+    if meta.get("scenes"):
+        info.append(("scenes", "your own scene for " + ", ".join(sorted(meta["scenes"]))))
+    info += [
         ("root seed", str(meta.get("seed", "–"))),
         (
             "trial seeds",
@@ -118,22 +207,89 @@ def _run_section(
         ("trials", str(meta.get("n_trials", int(summary_df["n"].sum()) if summary_df.height else 0))),
     ]
     if isinstance(meta.get("time_limits"), Mapping):
-        info.append(("time limits", ", ".join(f"{t} {v:g} s" for t, v in meta["time_limits"].items())))
+        limits = {t: v for t, v in meta["time_limits"].items() if not tasks or t in tasks}
+        info.append(("time limits", ", ".join(f"{t} {v:g} s" for t, v in limits.items())))
     if isinstance(prof, Mapping):
         info.append(("repeats", str(prof.get("repeats", "–"))))
-        info.append(("problems per task & condition", _problems_text(prof.get("problems"))))
+        info.append(("problems per task & condition", _problems_text(prof.get("problems"), tasks)))
     if machine:
         info.append(("machine", _machine_text(machine)))
-    for k in ("started_at", "finished_at", "wall_time_s", "workers", "version", "commit"):
+    for k in ("started_at", "finished_at", "wall_time_s", "workers", "version", "report_written_at"):
         if k in meta:
             info.append((k.replace("_", " "), str(meta[k])))
     info += [(k, str(v)) for k, v in meta.items() if k not in _KNOWN_META]
     info.append(("paper hardware", str(paper_numbers.get("hardware", "–"))))
-    return ["## Run", ""] + [f"- **{k}**: {v}" for k, v in info] + [""]
+    return (
+        ["## Run", ""]
+        + [f"- **{k}**: {v}" for k, v in info]
+        + ["", "### Condition 1 and condition 2", "", _conditions_text(meta), ""]
+    )
 
 
-def _results_section(summary_df: pl.DataFrame) -> list[str]:
-    """The summary table behind Fig. 8, one row per task, condition and planner, and the figure."""
+def _code_text(meta: Mapping[str, Any]) -> str:
+    """``git commit 1a2b3c… (with uncommitted changes)``, else the library digest."""
+    commit = meta.get("commit")
+    if commit:
+        return f"git commit {commit}" + (" (with uncommitted changes)" if meta.get("commit_dirty") else "")
+    digest = meta.get("code")
+    if digest:
+        return f"not a git checkout; library digest {str(digest)[:12]}"
+    return "not a git checkout"
+
+
+def _demos_folder(meta: Mapping[str, Any]) -> str | None:
+    """The ``--demos`` folder of a run on a user's demonstrations ("your own" if unknown), or None."""
+    if meta.get("demos_folder"):
+        return str(meta["demos_folder"])
+    return "your own" if meta.get("demonstrations") else None
+
+
+def _demos_text(meta: Mapping[str, Any]) -> str:
+    folder = _demos_folder(meta)
+    if folder is None:
+        return (
+            "built in (synthetic): condition 1 from rendered RGB video through the marker tracker, "
+            "condition 2 from motion capture"
+        )
+    tasks = meta.get("demonstrations")
+    which = f" (tasks: {', '.join(sorted(tasks))})" if isinstance(tasks, Mapping) and tasks else ""
+    return f"yours, from `{folder}`{which}, in both conditions"
+
+
+def _tasks_text(tasks: Sequence[str]) -> str:
+    if not tasks:
+        return "–"
+    skipped = [t for t in TASK_NAMES if t not in tasks]
+    return ", ".join(tasks) + (f" (not run: {', '.join(skipped)})" if skipped else "")
+
+
+def _conditions_text(meta: Mapping[str, Any]) -> str:
+    """What condition 1 and 2 are (paper §IV-A), and what they are in a ``--demos`` run."""
+    text = (
+        "The paper's two conditions.  **Condition 1**: the experiences are learned from "
+        "demonstrations seen by a single RGB camera (skeleton tracking: noisy, unreliable), and "
+        "every problem's scene is moved at random (up to ±0.30 m per axis) with a random target, "
+        "so the robot's scene is not the demonstrated one.  **Condition 2**: the demonstrations "
+        "come from motion capture (accurate) and the scene is the demonstrated one, one problem per "
+        "target.  ERTC-HD, ERTC-HD-query and GMR-RRT learn from the condition's demonstrations; "
+        "ERTC-RRTC (experiences from RRT-Connect in simplified scenes), ERTC-line and the RRT-Connects "
+        "use none, so for them the two conditions differ only in the problems."
+    )
+    folder = _demos_folder(meta)
+    if folder is not None:
+        text += (
+            f"  **This run learned from your demonstrations (`{folder}`) in both conditions**: here "
+            "condition 1 and 2 differ only in the problems (moved scenes vs the demonstrated scene), "
+            "not in how reliable the demonstrations are."
+        )
+    return text
+
+
+def _results_section(
+    summary_df: pl.DataFrame, trials: pl.DataFrame | None = None, times_figure: bool = False
+) -> list[str]:
+    """The summary table behind Fig. 8, one row per task, condition and planner, the figure
+    and its caption, the problems a direct motion solves, and Planner Arena."""
     has_ci = "success_ci_lo" in summary_df.columns
     header = [
         "task",
@@ -149,18 +305,50 @@ def _results_section(summary_df: pl.DataFrame) -> list[str]:
         "invalid paths",
     ]
     rows = [_result_row(r, has_ci) for r in summary_df.iter_rows(named=True)]
-    return [
+    lines = [
         "## Results (Fig. 8)",
         "",
         "Success = the planner returned a path that passed the independent dense re-check. Time over all "
         "runs counts every non-success at the time limit (the reading of the paper's \"mean calculation "
-        'time"); the mean over successful runs is beside it. CI: 95 % percentile bootstrap.',
+        'time"); the mean over successful runs is beside it ("–": no success). CI: 95 % percentile '
+        "bootstrap.",
         "",
         _md_table(header, rows),
         "",
         "![Fig. 8](fig8.png)",
         "",
+        f"*Fig. 8 (ours).* {fig8_caption(summary_df)}",
+        "",
     ]
+    if times_figure:
+        caption = f"*Times per planner.* {times_caption(summary_df)}"
+        lines += ["![Times per planner](times.png)", "", caption, ""]
+    if trials is not None:
+        lines += [_direct_motion_text(trials), ""]
+    return lines + [ARENA_SENTENCE, ""]
+
+
+def _direct_motion_text(trials: pl.DataFrame) -> str:
+    """One paragraph: the problems a direct motion solves, per task and condition."""
+    direct = direct_motion_problems(trials)
+    if direct.height == 0:
+        return (
+            "**Direct motions:** no problem was solved by a path of two waypoints (the straight "
+            "joint-space line from start to goal): every problem needed planning."
+        )
+    totals = trials.group_by(["task", "condition"]).agg(pl.col("problem_id").n_unique().alias("n"))
+    cells = []
+    for (task, cond), sub in direct.group_by(["task", "condition"], maintain_order=True):
+        n = lookup(totals, task=str(task), condition=str(cond))
+        ids = ", ".join(f"{r['problem_id']} ({', '.join(r['planners'])})" for r in sub.iter_rows(named=True))
+        cells.append(
+            f"{task} / {COND_LABEL.get(str(cond), cond)}: {sub.height} of {n['n'] if n else '?'} ({ids})"
+        )
+    return (
+        "**Direct motions (⚠):** these problems were solved by a path of two waypoints, the straight "
+        "joint-space line from start to goal, by the planners named: they need no planner and say "
+        "little about one.  " + "; ".join(cells) + "."
+    )
 
 
 def _result_row(r: Mapping[str, Any], has_ci: bool) -> list[str]:
@@ -169,6 +357,9 @@ def _result_row(r: Mapping[str, Any], has_ci: bool) -> list[str]:
     if has_ci:
         succ += f" [{pct(r['success_ci_lo'])}, {pct(r['success_ci_hi'])}]"
         t_all += f" [{sec(r['mean_time_all_ci_lo'], 2)}, {sec(r['mean_time_all_ci_hi'], 2)}]"
+    t_ok = "–" if num(r["mean_time_success"]) is None else sec(r["mean_time_success"], 2)
+    if num(r["sd_time_success"]) is not None:
+        t_ok += f" ± {sec(r['sd_time_success'], 2)}"
     return [
         r["task"],
         COND_LABEL.get(r["condition"], r["condition"]),
@@ -176,7 +367,7 @@ def _result_row(r: Mapping[str, Any], has_ci: bool) -> list[str]:
         str(r["n"]),
         succ,
         t_all,
-        f"{sec(r['mean_time_success'], 2)} ± {sec(r['sd_time_success'], 2)}",
+        t_ok,
         f"{sec(r['median_time_all'], 2)} [{sec(r['q25_time_all'], 2)}, {sec(r['q75_time_all'], 2)}]",
         sec(r["p95_time_all"], 2),
         "–" if r["mean_state_checks"] is None else f"{r['mean_state_checks']:.0f}",
@@ -192,18 +383,24 @@ def _n_of(*rows: Mapping[str, Any] | None) -> str:
 def _paper_section(
     summary_df: pl.DataFrame, reductions: pl.DataFrame, paper_numbers: Mapping[str, Any]
 ) -> list[str]:
-    """The paper's numbers beside ours, with the runs behind ours."""
+    """The paper's numbers beside ours, with the runs behind ours; only the tasks that ran."""
     rows = (
         _paper_rows_ertchd(summary_df, paper_numbers)
         + _paper_rows_gmrrrt(summary_df, paper_numbers)
         + _paper_rows_reduction(summary_df, reductions, paper_numbers)
         + _paper_rows_overall(summary_df, reductions, paper_numbers)
     )
+    if not rows:
+        return []
     return [
         "## Against the paper",
         "",
         "The paper's RRTC is our RRT-Connect; OMPL-RRTConnect (OMPL's implementation) is a peer check "
-        "that the paper does not have.",
+        "that the paper does not have.  Success is compared with the paper's success, and the mean "
+        "time over *successful* runs with the paper's time, each on its own: a cell without successes "
+        "has no time to compare (its mean over all runs would be the time limit).  Time reductions "
+        "are 1 − t(ERTC-HD) / t(baseline) over all runs (failures at the limit), as the paper's; a "
+        "slower ERTC-HD reads \"2.0× slower\".",
         "",
         _md_table(["quantity", "paper", "ours", "n (runs behind ours)"], rows),
         "",
@@ -212,11 +409,21 @@ def _paper_section(
     ]
 
 
+def _paper_tasks(per_task: Mapping[str, Any], summary_df: pl.DataFrame) -> list[str]:
+    """The paper's tasks of ``per_task`` that ran (in the paper's order)."""
+    ran = task_order(summary_df)
+    return [t for t in per_task if t in ran]
+
+
 def _paper_rows_ertchd(summary_df: pl.DataFrame, paper_numbers: Mapping[str, Any]) -> list[list[str]]:
-    """ERTC-HD's condition-1 success rate and mean time per task."""
+    """ERTC-HD's condition-1 success rate, and its mean time over successes, per task."""
     rows = []
-    for task, ref in paper_numbers.get("ertchd_condition1", {}).items():
+    per_task = paper_numbers.get("ertchd_condition1", {})
+    for task in _paper_tasks(per_task, summary_df):
+        ref = per_task[task]
         me = lookup(summary_df, task=task, condition="condition1", planner="ERTC-HD")
+        k = None if me is None else int(me["n_success"])
+        t_ok = None if me is None else num(me["mean_time_success"])
         rows.append(
             [
                 f"ERTC-HD success, {task}, cond. 1",
@@ -227,10 +434,10 @@ def _paper_rows_ertchd(summary_df: pl.DataFrame, paper_numbers: Mapping[str, Any
         )
         rows.append(
             [
-                f"ERTC-HD mean time, {task}, cond. 1",
+                f"ERTC-HD mean time over successes, {task}, cond. 1",
                 sec(ref["time_s"]),
-                sec(None if me is None else me["mean_time_all"]),
-                _n_of(me),
+                "– (no success)" if me is not None and t_ok is None else sec(t_ok),
+                "–" if me is None else f"{k} success{'' if k == 1 else 'es'} of {int(me['n'])}",
             ]
         )
     return rows
@@ -239,7 +446,9 @@ def _paper_rows_ertchd(summary_df: pl.DataFrame, paper_numbers: Mapping[str, Any
 def _paper_rows_gmrrrt(summary_df: pl.DataFrame, paper_numbers: Mapping[str, Any]) -> list[list[str]]:
     """GMR-RRT's success rate in condition 2 and condition 1 per task."""
     rows = []
-    for task, ref in paper_numbers.get("gmrrrt_success", {}).items():
+    per_task = paper_numbers.get("gmrrrt_success", {})
+    for task in _paper_tasks(per_task, summary_df):
+        ref = per_task[task]
         c2 = lookup(summary_df, task=task, condition="condition2", planner="GMR-RRT")
         c1 = lookup(summary_df, task=task, condition="condition1", planner="GMR-RRT")
         rows.append(
@@ -254,6 +463,19 @@ def _paper_rows_gmrrrt(summary_df: pl.DataFrame, paper_numbers: Mapping[str, Any
     return rows
 
 
+def _reduction_cell(red: float | None, me: Mapping[str, Any] | None, other: Mapping[str, Any] | None,
+                    base: str) -> str:
+    """Our reduction against ``base``, with what it means when a side never succeeded."""
+    text = reduction_text(red)
+    if red is None or me is None or other is None:
+        return text
+    if int(me["n_success"]) == 0:
+        return f"{text} (ERTC-HD: no success, at the limit)"
+    if int(other["n_success"]) == 0:
+        return f"at least {text} ({base}: no success, at the limit)" if red >= 0 else text
+    return text
+
+
 def _paper_rows_reduction(
     summary_df: pl.DataFrame, reductions: pl.DataFrame, paper_numbers: Mapping[str, Any]
 ) -> list[list[str]]:
@@ -262,14 +484,15 @@ def _paper_rows_reduction(
     extra = [("OMPL-RRTConnect", None)] if "OMPL-RRTConnect" in base_names else []
     rows = []
     for base, per_task in [*paper_numbers.get("reduction_condition1", {}).items(), *extra]:
-        for task in per_task or task_order(summary_df):
+        tasks = task_order(summary_df) if per_task is None else _paper_tasks(per_task, summary_df)
+        for task in tasks:
             me = lookup(summary_df, task=task, condition="condition1", planner="ERTC-HD")
             other = lookup(summary_df, task=task, condition="condition1", planner=base)
             rows.append(
                 [
                     f"time reduction vs {base}, {task}, cond. 1",
                     "–" if per_task is None else pct(per_task[task]),
-                    pct(reduction(reductions, task, base)),
+                    _reduction_cell(reduction(reductions, task, base), me, other, base),
                     _n_of(me, other),
                 ]
             )
@@ -279,20 +502,22 @@ def _paper_rows_reduction(
 def _paper_rows_overall(
     summary_df: pl.DataFrame, reductions: pl.DataFrame, paper_numbers: Mapping[str, Any]
 ) -> list[list[str]]:
-    """Range of the time reduction per baseline over all tasks and conditions."""
+    """Range of the time reduction per baseline over all tasks and conditions that ran."""
     rows = []
     for base, (lo, hi) in paper_numbers.get("overall_reduction", {}).items():
         reds = (
             reductions.filter(pl.col("baseline") == base)["reduction"].to_list() if reductions.height else []
         )
         vals = [v for v in reds if v is not None]
-        ours = f"{pct(min(vals))} – {pct(max(vals))}" if vals else "–"
+        if not vals:
+            continue
+        ours = f"{reduction_text(min(vals))} to {reduction_text(max(vals))}"
         cells = summary_df.filter(pl.col("planner").is_in(["ERTC-HD", base])) if summary_df.height else None
         n_range = "–"
         if cells is not None and cells.height:
             n_range = f"{int(cells['n'].min())}–{int(cells['n'].max())}"
         rows.append(
-            [f"time reduction vs {base}, all tasks & conditions", f"{pct(lo)} – {pct(hi)}", ours, n_range]
+            [f"time reduction vs {base}, all tasks & conditions", f"{pct(lo)} to {pct(hi)}", ours, n_range]
         )
     return rows
 
@@ -372,13 +597,18 @@ def _bullets(statements: Sequence[str], empty: str | None = None) -> list[str]:
     return items + [""]
 
 
-def _differences_section(diff: Mapping[str, list[str]]) -> list[str]:
-    """`where_we_differ`'s statements: bugs, differs, holds, not shown (and why), not measured."""
+def _differences_section(
+    diff: Mapping[str, list[str]], summary_df: pl.DataFrame, meta: Mapping[str, Any]
+) -> list[str]:
+    """`where_we_differ`'s statements: bugs, differs, holds, not shown (and why; those hidden
+    for too few runs in one sentence naming the profile that has enough), not measured."""
     lines = ["## Where we differ", ""]
     if diff["bugs"]:
         lines += ["**Planner bugs (reported, not counted as success):**", ""] + _bullets(diff["bugs"])
     lines += ["**Differs from the paper:**", ""] + _bullets(diff["differs"], "nothing")
     lines += ["**Holds as in the paper:**", ""] + _bullets(diff["holds"], "nothing")
+    few = set(diff.get("too few runs", ()))
+    others = [x for x in diff["not shown"] if x not in few]
     if diff["not shown"]:
         lines += [
             "**Not shown (too little evidence):**",
@@ -386,7 +616,34 @@ def _differences_section(diff: Mapping[str, list[str]]) -> list[str]:
             f"A statement needs at least {MIN_RUNS} runs in every cell it compares ({MIN_RUNS} successes "
             'for time statements) and a success rate above 0 % for a "highest success" statement.',
             "",
-        ] + _bullets(diff["not shown"])
+        ]
+        if few:
+            lines += [_too_few_runs_text(len(few), summary_df, meta), ""]
+        if others:
+            lines += _bullets(others)
     if diff["not measured"]:
         lines += ["**Not measured in this run:**", ""] + _bullets(diff["not measured"])
     return lines
+
+
+def _too_few_runs_text(k: int, summary_df: pl.DataFrame, meta: Mapping[str, Any]) -> str:
+    """One sentence for the ``k`` statements hidden because a cell has fewer than `MIN_RUNS` runs."""
+    prof = meta.get("profile")
+    name = prof.get("name") if isinstance(prof, Mapping) else prof
+    ns = summary_df["n"] if summary_df.height else None
+    runs = "–" if ns is None else (
+        str(int(ns.min())) if ns.min() == ns.max() else f"{int(ns.min())}–{int(ns.max())}"
+    )
+    this = f"this run, profile `{name}`" if name else "this run"
+    good = conclusive_profile()
+    fix = (
+        f"; the `{good}` profile has at least {MIN_RUNS} runs per cell and gives conclusions "
+        f"(`ertchd run --profile {good}`)"
+        if good and good != name
+        else ""
+    )
+    return (
+        f"{k} statement{'' if k == 1 else 's'} comparing cells {'is' if k == 1 else 'are'} not shown "
+        f"because a cell {'it compares has' if k == 1 else 'they compare has'} fewer than {MIN_RUNS} "
+        f"runs ({this}: {runs} per planner and cell){fix}."
+    )

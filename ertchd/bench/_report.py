@@ -11,6 +11,7 @@ import datetime as _dt
 import os
 import platform
 import socket
+import subprocess
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,13 +23,13 @@ from ertchd._io import atomic_path, atomic_write_text
 
 from ._ablation import ABLATION_OF
 from ._arena import write_arena_db, write_logs
-from ._figure import fig8
+from ._figure import fig8, times_plot
 from ._markdown import markdown_report
 from ._paper import PAPER_RESULTS
 from ._profiles import Profile
 from ._stats import significance, summary, time_reduction
 
-__all__ = ["machine_info", "write_report"]
+__all__ = ["git_commit", "machine_info", "write_report"]
 
 
 def machine_info() -> dict[str, Any]:
@@ -58,6 +59,32 @@ def machine_info() -> dict[str, Any]:
     }
 
 
+def git_commit(timeout: float = 3.0) -> tuple[str, bool] | None:
+    """``(commit, dirty)`` of the git checkout this package runs from, or None.
+
+    None when ertchd is not imported from the top of a git work tree (an installed copy in
+    site-packages, an archive), when git is missing or slower than ``timeout`` seconds.
+    ``dirty``: tracked files differ from the commit.
+    """
+    root = Path(__file__).resolve().parents[2]  # ertchd/bench/_report.py -> the checkout
+
+    def git(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                              timeout=timeout, check=False)
+
+    try:
+        top = git("rev-parse", "--show-toplevel")
+        if top.returncode != 0 or Path(top.stdout.strip()).resolve() != root:
+            return None
+        head = git("rev-parse", "HEAD")
+        if head.returncode != 0:
+            return None
+        status = git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip(), bool(status.returncode == 0 and status.stdout.strip())
+
+
 def write_report(
     folder: str | os.PathLike[str],
     table: pl.DataFrame,
@@ -68,14 +95,16 @@ def write_report(
     """Write the full report of ``table`` into ``folder`` (each file atomically).
 
     Files: ``trials.parquet`` (the trial table), ``summary.parquet``, ``summary.csv``,
-    ``reductions.csv``, ``significance.csv``, ``report.md``, ``fig8.png``, ``arena.db`` and one
-    OMPL log ``<task>-<condition>.log`` per cell.
+    ``reductions.csv``, ``significance.csv``, ``report.md``, ``fig8.png``, ``times.png`` (the
+    time of every run per planner), ``arena.db`` and one OMPL log ``<task>-<condition>.log``
+    per cell.
 
     Parameters
     ----------
     meta : mapping, optional
         See `markdown_report`; a `Profile` under ``profile`` is stored as its dict, ``seed``
-        seeds the bootstrap, ``machine`` defaults to `machine_info`.
+        seeds the bootstrap, ``machine`` defaults to `machine_info`, ``commit`` /
+        ``commit_dirty`` to `git_commit` (nothing when the code is not a git checkout).
     n_boot : int
         Bootstrap resamples of the CIs.
 
@@ -93,6 +122,8 @@ def write_report(
         meta.setdefault("time_limits", {t: prof.time_limit(t) for t in prof.tasks})
     meta.setdefault("machine", machine_info())
     meta.setdefault("n_trials", table.height)
+    if "commit" not in meta and (commit := git_commit()) is not None:
+        meta["commit"], meta["commit_dirty"] = commit
     meta.setdefault("report_written_at", _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
     if "cpuinfo" not in meta and isinstance(meta["machine"], Mapping):
         m = meta["machine"]
@@ -117,10 +148,10 @@ def write_report(
         with atomic_path(out / name) as tmp:
             df.write_csv(tmp)
         paths[name] = out / name
-    paths["report.md"] = atomic_write_text(
-        out / "report.md", markdown_report(summ, red, sig, PAPER_RESULTS, meta)
-    )
+    text = markdown_report(summ, red, sig, PAPER_RESULTS, meta, trials=table, times_figure=True)
+    paths["report.md"] = atomic_write_text(out / "report.md", text)
     paths["fig8.png"] = fig8(summ, out / "fig8.png")
+    paths["times.png"] = times_plot(table, out / "times.png")
     paths["arena.db"] = write_arena_db(out / "arena.db", table, meta)
     paths["logs"] = write_logs(out, table, meta)
     return paths
