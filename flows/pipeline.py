@@ -276,9 +276,11 @@ def _report_meta(prof: Any, seed: int, code: str, n_trials: int, user: dict[str,
                  scenes: dict[str, str]) -> dict[str, Any]:
     """The run's metadata for the report (its "Run" list) and the report stage's key: profile,
     seed, code digest, number of trials (``n_trials``, the key the report's "Run" list shows as
-    "trials"), and the digests of a user's demonstrations and scenes."""
+    "trials"), the ``--demos`` folder (``demos_folder``) and the digests of a user's
+    demonstrations and scenes (keys of the report stage; the report names the folder and tasks)."""
     meta = {"profile": prof.to_dict(), "seed": seed, "code": code, "n_trials": n_trials}
     if user:
+        meta["demos_folder"] = next(iter(user.values()))["source"]
         meta["demonstrations"] = {t: u["fingerprint"] for t, u in user.items()}
     if scenes:
         meta["scenes"] = {t: hashlib.sha256(text.encode()).hexdigest() for t, text in scenes.items()}

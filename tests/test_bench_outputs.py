@@ -1,6 +1,7 @@
 """OMPL benchmark logs, the Planner Arena database, Fig. 8 and the report."""
 
 import dataclasses
+import re
 import sqlite3
 import struct
 
@@ -440,3 +441,212 @@ def test_prior_verdict_says_when_the_ablation_did_not_run(table):
     vs = prior_verdicts(summary(only_hd), significance(only_hd))
     assert len(vs) == 6 and {v["verdict"] for v in vs} == {"not measured"}
     assert "ERTC-line did not run" in vs[0]["sentence"]
+
+
+# ----------------------------------------------------------------------------- the report stands alone
+
+
+def _md(rows, meta=None, trials=True):
+    t = rows_frame(rows)
+    s = summary(t)
+    return markdown_report(s, time_reduction(s), significance(t), PAPER_RESULTS, meta or {"seed": 0},
+                           trials=t if trials else None)
+
+
+def _section(md, title):
+    """The text of the ``## title`` section."""
+    return md.split(f"## {title}")[1].split("\n## ")[0]
+
+
+def test_a_cell_without_successes_has_no_time_beside_the_papers():
+    """ERTC-HD at 0 % in box_place / cond. 1: its time over all runs is the 5 s limit, which
+    must not sit beside the paper's 2.5 s as if it were a time."""
+    rows = _cell("ERTC-HD", 6, 0, task="box_place", limit=5.0) + _cell("ERTC-RRTC", 6, 6, task="box_place")
+    md = _md(rows)
+    paper = _section(md, "Against the paper")
+    (row,) = [ln for ln in paper.splitlines() if ln.startswith("| ERTC-HD mean time over successes, box")]
+    assert row == ("| ERTC-HD mean time over successes, box_place, cond. 1 | 2.5 s | – (no success) "
+                   "| 0 successes of 6 |")
+    assert "5.0 s" not in paper
+    (succ,) = [ln for ln in paper.splitlines() if ln.startswith("| ERTC-HD success, box_place")]
+    assert "| 99 % | 0 % | 6 |" in succ
+    # the claims judge success and time each on its own; a time needs successes
+    t = rows_frame(rows)
+    s = summary(t)
+    d = where_we_differ(s, time_reduction(s), significance(t))
+    assert _about(d["differs"], "ERTC-HD condition 1, box_place: success 0 % (n = 6); paper 99 %")
+    (hidden,) = _about(d["not shown"], "ERTC-HD condition 1, box_place: mean time over successes")
+    assert "ERTC-HD: 0 of 6 runs succeeded, < 5" in hidden
+    assert not _about(d["holds"] + d["differs"], "mean time over successes")
+    # with successes, the mean over successes (not over all runs) is compared
+    d = _claims(_cell("ERTC-HD", 6, 5, t_success=2.0, task="box_place", limit=5.0))
+    (ok,) = _about(d["holds"], "ERTC-HD condition 1, box_place: mean time over successes 2.0 s")
+    assert "(n = 6, 5 successes); paper 2.5 s" in ok
+
+
+def test_slow_downs_read_as_times_slower():
+    from ertchd.bench._format import reduction_text
+
+    assert reduction_text(-4.93) == "5.9× slower"
+    assert reduction_text(0.76) == "76 %" and reduction_text(None) == "–"
+    rows = _cell("ERTC-HD", 6, 6, t_success=6.0) + _cell("ERTC-RRTC", 6, 6, t_success=2.0)
+    md = _md(rows)
+    (row,) = [ln for ln in md.splitlines() if ln.startswith("| time reduction vs ERTC-RRTC, shelf_pick")]
+    assert "| 76 % | 3.0× slower |" in row
+    t = rows_frame(rows)
+    s = summary(t)
+    d = where_we_differ(s, time_reduction(s), significance(t))
+    assert _about(d["differs"], "ERTC-HD vs ERTC-RRTC, shelf_pick, condition 1: 3.0× slower")
+    assert "-200 %" not in md and not re.search(r"-\d+ %", md)
+
+
+def test_the_profile_that_gives_conclusions_is_named():
+    from ertchd.bench import MIN_RUNS, PROFILES
+    from ertchd.bench._markdown import conclusive_profile
+
+    assert conclusive_profile() == "standard"
+    std = PROFILES["standard"]
+    assert all((std.n_problems(t, "condition1") or 100) * std.repeats >= MIN_RUNS for t in std.tasks)
+    # a quick run names it once, in one sentence, instead of a line per statement
+    md = markdown_report(*_tables(_table(get_profile("quick"))), meta={"profile": "quick"})
+    hidden = md.split("**Not shown (too little evidence):**")[1]
+    assert "n = 2 < 5" not in md
+    (sentence,) = [ln for ln in hidden.splitlines() if "profile `quick`" in ln]
+    assert "fewer than 5 runs (this run, profile `quick`: 2 per planner and cell)" in sentence
+    assert "`ertchd run --profile standard`" in sentence
+
+
+def _tables(table):
+    s = summary(table)
+    return s, time_reduction(s), significance(table)
+
+
+def test_the_run_names_its_commit_and_demo_folder():
+    rows = _cell("ERTC-HD", 6, 6)
+    fp = "f" * 64
+    md = _md(rows, {"seed": 0, "commit": "0123abcd" * 5, "commit_dirty": True, "code": "c" * 64,
+                    "demos_folder": "/home/me/my-demos", "demonstrations": {"box_place": fp}})
+    run = _section(md, "Run")
+    assert f"- **code**: git commit {'0123abcd' * 5} (with uncommitted changes)" in run
+    assert ("- **demonstrations**: yours, from `/home/me/my-demos` (tasks: box_place), "
+            "in both conditions") in run
+    assert fp not in md and "c" * 64 not in md  # no dict of hashes
+    assert "**This run learned from your demonstrations (`/home/me/my-demos`) in both conditions**" in run
+    # the built-in data, and no git checkout: the library digest, short
+    md = _md(rows, {"seed": 0, "code": "c" * 64})
+    run = _section(md, "Run")
+    assert "- **code**: not a git checkout; library digest cccccccccccc" in run
+    assert "- **demonstrations**: built in (synthetic)" in run and "This run learned" not in run
+    # both conditions are defined
+    assert "**Condition 1**: the experiences are learned from demonstrations seen by a single RGB" in run
+    assert "**Condition 2**: the demonstrations come from motion capture" in run
+
+
+def test_git_commit_of_a_checkout_and_of_a_plain_folder(tmp_path):
+    import subprocess
+    from pathlib import Path
+
+    from ertchd.bench._report import git_commit
+
+    assert git_commit(tmp_path) is None  # not a git work tree
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    env = {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@t", "HOME": str(tmp_path), "PATH": "/usr/bin:/bin"}
+    for cmd in (["init", "-q"], ["commit", "-q", "--allow-empty", "-m", "x"]):
+        subprocess.run(["git", "-C", str(repo), *cmd], check=True, env=env)
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
+                          check=True).stdout.strip()
+    assert git_commit(repo) == (head, False)
+    assert git_commit(repo / ".git") is None  # inside, not the top of, a work tree
+    (repo / "f").write_text("a")
+    subprocess.run(["git", "-C", str(repo), "add", "f"], check=True, env=env)
+    assert git_commit(repo) == (head, True)
+    # write_report shows the commit line when the code is a checkout (as in this test run)
+    here = Path(__file__).resolve().parents[1]
+    mine = git_commit(here)
+    assert mine is None or re.fullmatch(r"[0-9a-f]{40}", mine[0])
+
+
+def test_only_the_tasks_that_ran_have_rows(table):
+    box = table.filter(pl.col("task") == "box_place")
+    md = markdown_report(*_tables(box), meta={"profile": get_profile("quick").to_dict(),
+                                               "time_limits": {"shelf_pick": 10.0, "box_place": 5.0}})
+    run = _section(md, "Run")
+    assert "- **tasks**: box_place (not run: shelf_pick, hook_hang)" in run
+    assert "- **time limits**: box_place 5 s" in run
+    after_run = md.split("### Condition 1 and condition 2")[1]
+    assert "shelf_pick" not in after_run and "hook_hang" not in after_run
+    assert "| ERTC-HD success, box_place, cond. 1 | 99 % |" in md
+
+
+def _direct(table, n_direct):
+    """``table`` with the first ``n_direct`` successful ERTC-HD rows given 2-waypoint paths."""
+    keys = table.filter((pl.col("planner") == "ERTC-HD") & pl.col("solved")).sort("key")["key"][:n_direct]
+    return table.with_columns(pl.when(pl.col("key").is_in(keys.implode())).then(2)
+                              .otherwise(pl.col("n_waypoints")).alias("n_waypoints"))
+
+
+def test_problems_a_direct_motion_solves_are_flagged(table):
+    from ertchd.bench._markdown import direct_motion_problems
+
+    assert direct_motion_problems(table).height == 0
+    md = markdown_report(*_tables(table), trials=table)
+    assert "**Direct motions:** no problem was solved by a path of two waypoints" in md
+    direct = _direct(table, 1)
+    (row,) = direct_motion_problems(direct).iter_rows(named=True)
+    assert row["planners"] == ["ERTC-HD"]
+    md = markdown_report(*_tables(direct), trials=direct)
+    (flag,) = [ln for ln in md.splitlines() if ln.startswith("**Direct motions (⚠):**")]
+    cell = f"{row['task']} / {'cond. 1' if row['condition'] == 'condition1' else 'cond. 2'}: 1 of 2"
+    assert f"{cell} ({row['problem_id']} (ERTC-HD))" in flag
+
+
+def test_fig8_whiskers_markers_and_axes(table):
+    from ertchd.bench._figure import _bars, fig8_caption, fig8_figure
+
+    s = summary(table)
+    for task in ("shelf_pick", "box_place", "hook_hang"):
+        for cond in ("condition1", "condition2"):
+            b, limit = _bars(s, task, cond, list(PLANNERS), 0.0)
+            assert len(b["x"]) == 7
+            for v, lo, hi in zip(b["success"], b["success_lo"], b["success_hi"], strict=True):
+                assert 0 <= v - lo and v + hi <= 100 + 1e-9
+            for v, lo, hi in zip(b["time"], b["time_lo"], b["time_hi"], strict=True):
+                assert 0 <= v - lo and v + hi <= limit + 1e-9
+    fig = fig8_figure(s)
+    axes = fig.axes
+    assert all(ax.get_legend() is None for ax in axes) and len(fig.legends) == 1  # the legend off the data
+    assert "n = 2 runs per planner and cell" in fig8_caption(s)
+    assert any("n = 2 runs" in t.get_text() for t in fig.texts)
+    # 0 % cells: a ring at 0 (GMR-RRT never succeeds in the fixture); the paper's values: red diamonds
+    rings = [ln for ax in axes[0::2] for ln in ax.lines if ln.get_marker() == "o"]
+    assert rings and all(set(ln.get_ydata()) == {0.0} for ln in rings)
+    n_zero = sum(1 for r in s.iter_rows(named=True) if r["success_rate"] == 0)
+    assert sum(len(ln.get_xdata()) for ln in rings) == n_zero
+    diamonds = [ln for ax in axes for ln in ax.lines if ln.get_marker() == "D"]
+    # per task: ERTC-HD's cond. 1 success and time, GMR-RRT's two successes
+    assert sum(len(ln.get_xdata()) for ln in diamonds) == 3 * 4
+    assert all(ax.get_yscale() == "linear" for ax in axes)  # 0.6 s of a 5 s limit is visible
+
+
+def test_fig8_time_axis_is_logarithmic_when_sub_second_times_would_vanish():
+    from ertchd.bench._figure import fig8_figure
+
+    t = rows_frame(_cell("ERTC-HD", 6, 6, t_success=0.03, task="box_place", limit=20.0)
+                   + _cell("RRT-Connect", 6, 0, task="box_place", limit=20.0))
+    fig = fig8_figure(summary(t))
+    success_ax, time_ax = fig.axes
+    assert time_ax.get_yscale() == "log" and success_ax.get_yscale() == "linear"
+    lo, hi = time_ax.get_ylim()
+    assert 0 < lo < 0.03 and hi > 20.0
+
+
+def test_write_report_writes_times_and_links_them(table, tmp_path):
+    write_report(tmp_path, table, {"profile": get_profile("quick"), "seed": 0}, n_boot=20)
+    assert _png_size(tmp_path / "times.png")[0] > 500
+    md = (tmp_path / "report.md").read_text()
+    assert "![Times per planner](times.png)" in md and "![Fig. 8](fig8.png)" in md
+    assert "*Fig. 8 (ours).* Rows: tasks." in md
+    assert "http://plannerarena.org" in md and "`arena.db`" in md
+    assert "**Direct motions:**" in md

@@ -114,7 +114,12 @@ def _time_limits(c: _Claims) -> None:
     if not isinstance(limits, Mapping):
         return
     theirs = c.paper.get("time_limits", {})
-    diff = {t: (limits[t], theirs[t]) for t in limits if t in theirs and abs(limits[t] - theirs[t]) > 1e-9}
+    ran = set(c.tasks) or set(limits)
+    diff = {
+        t: (limits[t], theirs[t])
+        for t in limits
+        if t in ran and t in theirs and abs(limits[t] - theirs[t]) > 1e-9
+    }
     if diff:
         c.differs.append(
             "Time limits differ from the paper's ("

@@ -59,14 +59,26 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-def git_commit(timeout: float = 3.0) -> tuple[str, bool] | None:
+def git_commit(root: str | os.PathLike[str] | None = None, timeout: float = 3.0) -> tuple[str, bool] | None:
     """``(commit, dirty)`` of the git checkout this package runs from, or None.
 
-    None when ertchd is not imported from the top of a git work tree (an installed copy in
-    site-packages, an archive), when git is missing or slower than ``timeout`` seconds.
-    ``dirty``: tracked files differ from the commit.
+    Parameters
+    ----------
+    root : path, optional
+        The folder that must be the top of a git work tree (default: the one holding the
+        ``ertchd`` package).
+    timeout : float
+        Seconds each git call may take.
+
+    Returns
+    -------
+    tuple of (str, bool) or None
+        The commit's hash and whether tracked files differ from it; None when ``root`` is not
+        the top of a git work tree (ertchd installed into site-packages, an archive), or git is
+        missing or slower than ``timeout``.
     """
-    root = Path(__file__).resolve().parents[2]  # ertchd/bench/_report.py -> the checkout
+    # ertchd/bench/_report.py -> the checkout
+    root = Path(root).resolve() if root is not None else Path(__file__).resolve().parents[2]
 
     def git(*args: str) -> subprocess.CompletedProcess[str]:
         return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
