@@ -83,12 +83,13 @@ def fig8(
     path: str | os.PathLike[str],
     planners: Sequence[str] | None = None,
     dpi: int = 100,
-    figsize: tuple[float, float] = (10.0, 9.0),
+    figsize: tuple[float, float] | None = None,
     paper: Mapping[str, Any] = PAPER_RESULTS,
 ) -> Path:
     """Draw the paper's Fig. 8 layout (`fig8_figure`) and save it as a PNG atomically.
 
-    The image is ``figsize * dpi`` pixels.
+    The image is ``figsize * dpi`` pixels (default 10 in wide, 2.4 in per task and 1.8 in for
+    the legend and the caption: 10 x 9 in for three tasks).
     """
     fig = fig8_figure(summary_df, planners, dpi, figsize, paper)
     with atomic_path(path) as tmp:
@@ -100,7 +101,7 @@ def fig8_figure(
     summary_df: pl.DataFrame,
     planners: Sequence[str] | None = None,
     dpi: int = 100,
-    figsize: tuple[float, float] = (10.0, 9.0),
+    figsize: tuple[float, float] | None = None,
     paper: Mapping[str, Any] = PAPER_RESULTS,
 ) -> Any:
     """The paper's Fig. 8 layout as a matplotlib ``Figure``.
@@ -119,6 +120,8 @@ def fig8_figure(
 
     tasks = task_order(summary_df) or list(TASK_NAMES)
     names = list(planners) if planners is not None else planner_order(summary_df)
+    if figsize is None:
+        figsize = (10.0, 2.4 * len(tasks) + 1.8)
     fig = Figure(figsize=figsize, dpi=dpi)
     FigureCanvasAgg(fig)
     axes = fig.subplots(len(tasks), 2, squeeze=False)
