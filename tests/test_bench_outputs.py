@@ -650,3 +650,14 @@ def test_write_report_writes_times_and_links_them(table, tmp_path):
     assert "*Fig. 8 (ours).* Rows: tasks." in md
     assert "http://plannerarena.org" in md and "`arena.db`" in md
     assert "**Direct motions:**" in md
+
+
+def test_sub_second_times_keep_two_significant_digits():
+    from ertchd.bench._format import sec
+
+    assert [sec(v, 2) for v in (0.004, 0.032, 0.63, 3.2)] == ["0.0040 s", "0.032 s", "0.63 s", "3.20 s"]
+    assert [sec(v) for v in (0.004, 0.032, 3.94)] == ["0.0040 s", "0.032 s", "3.9 s"]
+    t = rows_frame(_cell("ERTC-HD", 6, 6, t_success=0.004, task="box_place", limit=20.0))
+    md = markdown_report(summary(t), time_reduction(summary(t)), significance(t))
+    (row,) = [ln for ln in md.splitlines() if ln.startswith("| box_place | cond. 1 | ERTC-HD |")]
+    assert "| 0.0040 s ± 0.00 s | 0.0040 s ± 0.00 s | 0.0040 s [0.0040 s, 0.0040 s] |" in row  # sd 0

@@ -12,7 +12,7 @@ Modules, in the order a benchmark runs:
 - `_stats`: summaries, time reductions, bootstrap CIs, significance tests.
 - `_paper`: the paper's numbers and the thresholds of our statements about them.
 - `_claims`: `where_we_differ`, one function per claim of the paper.
-- `_figure`: `fig8`.
+- `_figure`: `fig8` and `times_plot` (every run's time per planner), with their captions.
 - `_markdown`: `markdown_report`, one function per section.
 - `_arena`: OMPL benchmark logs and the Planner Arena database.
 - `_report`: `write_report`, the report folder.

@@ -50,14 +50,18 @@ def pct(v: Any, digits: int = 0) -> str:
 def sec(v: Any, digits: int | None = None) -> str:
     """Seconds, ``"3.9 s"``; ``"–"`` when missing.
 
-    ``digits`` decimals; by default one from 1 s up and two significant digits below
-    (``"0.032 s"``, not ``"0.0 s"``: sub-second times are the box's and a mapped
+    ``digits`` decimals, but never fewer than two significant digits (``sec(0.004, 2)`` is
+    ``"0.0040 s"``, not ``"0.00 s"``); by default one decimal from 1 s up and two significant
+    digits below (``"0.032 s"``, not ``"0.0 s"``: sub-second times are the box's and a mapped
     experience's)."""
     v = num(v)
     if v is None:
         return "–"
+    two_sig = 1 if v == 0.0 else max(1, 1 - math.floor(math.log10(abs(v))))
     if digits is None:
-        digits = 1 if abs(v) >= 1.0 or v == 0.0 else max(1, 1 - math.floor(math.log10(abs(v))))
+        digits = 1 if abs(v) >= 1.0 else two_sig
+    elif abs(v) < 1.0:
+        digits = max(digits, two_sig)
     return f"{v:.{digits}f} s"
 
 

@@ -515,10 +515,10 @@ def _paper_rows_overall(
         cells = summary_df.filter(pl.col("planner").is_in(["ERTC-HD", base])) if summary_df.height else None
         n_range = "–"
         if cells is not None and cells.height:
-            n_range = f"{int(cells['n'].min())}–{int(cells['n'].max())}"
-        rows.append(
-            [f"time reduction vs {base}, all tasks & conditions", f"{pct(lo)} to {pct(hi)}", ours, n_range]
-        )
+            lo_n, hi_n = int(cells["n"].min()), int(cells["n"].max())
+            n_range = str(lo_n) if lo_n == hi_n else f"{lo_n}–{hi_n}"
+        label = f"time reduction vs {base}, all tasks & conditions run"
+        rows.append([label, f"{pct(lo)} to {pct(hi)}", ours, n_range])
     return rows
 
 
