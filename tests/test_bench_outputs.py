@@ -592,7 +592,7 @@ def test_problems_a_direct_motion_solves_are_flagged(table):
 
     assert direct_motion_problems(table).height == 0
     md = markdown_report(*_tables(table), trials=table)
-    assert "**Direct motions:** no problem was solved by a path of two waypoints" in md
+    assert "**Direct motions:** no problem was solved by the straight joint-space line" in md
     direct = _direct(table, 1)
     (row,) = direct_motion_problems(direct).iter_rows(named=True)
     assert row["planners"] == ["ERTC-HD"]
@@ -600,6 +600,17 @@ def test_problems_a_direct_motion_solves_are_flagged(table):
     (flag,) = [ln for ln in md.splitlines() if ln.startswith("**Direct motions (⚠):**")]
     cell = f"{row['task']} / {'cond. 1' if row['condition'] == 'condition1' else 'cond. 2'}: 1 of 2"
     assert f"{cell} ({row['problem_id']} (ERTC-HD))" in flag
+    # ERTC-line returning its experience unchanged is the straight line: a direct motion too
+    line = table.filter((pl.col("planner") == "ERTC-line") & pl.col("solved")).sort("key")["key"][:1]
+    marked = table.with_columns(pl.when(pl.col("key").is_in(line.implode())).then(True)
+                                .otherwise(pl.col("experience_direct")).alias("experience_direct"))
+    (row,) = direct_motion_problems(marked).iter_rows(named=True)
+    assert row["planners"] == ["ERTC-line"]
+    # ERTC-HD returning its human experience unchanged is not
+    hd = table.filter((pl.col("planner") == "ERTC-HD") & pl.col("solved"))["key"]
+    mapped = table.with_columns(pl.when(pl.col("key").is_in(hd.implode())).then(True)
+                                .otherwise(pl.col("experience_direct")).alias("experience_direct"))
+    assert direct_motion_problems(mapped).height == 0
 
 
 def test_fig8_whiskers_markers_and_axes(table):

@@ -127,8 +127,9 @@ def conclusive_profile(min_runs: int = MIN_RUNS) -> str | None:
 
 
 def direct_motion_problems(trials: pl.DataFrame) -> pl.DataFrame:
-    """The problems a direct motion solves: some planner's successful path has at most two
-    waypoints, i.e. the straight joint-space line from start to goal is collision free.
+    """The problems a direct motion solves: the straight joint-space line from start to goal
+    is collision free, because some planner's successful path has at most two waypoints or
+    ERTC-line returned its experience, the line itself, unchanged (``experience_direct``).
 
     Returns
     -------
@@ -141,7 +142,8 @@ def direct_motion_problems(trials: pl.DataFrame) -> pl.DataFrame:
             schema={"task": pl.String, "condition": pl.String, "problem_id": pl.String,
                     "planners": pl.List(pl.String)}
         )
-    direct = with_outcomes(trials).filter(pl.col("success") & (pl.col("n_waypoints") <= 2))
+    line = (pl.col("planner") == ABLATION_OF["ERTC-HD"]) & pl.col("experience_direct").fill_null(False)
+    direct = with_outcomes(trials).filter(pl.col("success") & ((pl.col("n_waypoints") <= 2) | line))
     return (
         direct.group_by(["task", "condition", "problem_id"])
         .agg(pl.col("planner").unique().sort().alias("planners"))
@@ -333,8 +335,9 @@ def _direct_motion_text(trials: pl.DataFrame) -> str:
     direct = direct_motion_problems(trials)
     if direct.height == 0:
         return (
-            "**Direct motions:** no problem was solved by a path of two waypoints (the straight "
-            "joint-space line from start to goal): every problem needed planning."
+            "**Direct motions:** no problem was solved by the straight joint-space line from start "
+            "to goal (a path of two waypoints, or ERTC-line's line unchanged): every problem needed "
+            "planning."
         )
     totals = trials.group_by(["task", "condition"]).agg(pl.col("problem_id").n_unique().alias("n"))
     cells = []
@@ -345,9 +348,9 @@ def _direct_motion_text(trials: pl.DataFrame) -> str:
             f"{task} / {COND_LABEL.get(str(cond), cond)}: {sub.height} of {n['n'] if n else '?'} ({ids})"
         )
     return (
-        "**Direct motions (⚠):** these problems were solved by a path of two waypoints, the straight "
-        "joint-space line from start to goal, by the planners named: they need no planner and say "
-        "little about one.  " + "; ".join(cells) + "."
+        "**Direct motions (⚠):** the straight joint-space line from start to goal solves these "
+        "problems (the planners named returned a path of two waypoints, or ERTC-line its line "
+        "unchanged): they need no planner and say little about one.  " + "; ".join(cells) + "."
     )
 
 
