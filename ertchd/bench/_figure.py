@@ -40,7 +40,9 @@ def _n_text(summary_df: pl.DataFrame) -> str:
     if summary_df.height == 0:
         return "no runs"
     lo, hi = int(summary_df["n"].min()), int(summary_df["n"].max())
-    return f"n = {lo} runs" if lo == hi else f"n = {lo}–{hi} runs"
+    if lo == hi:
+        return f"n = {lo} run{'' if lo == 1 else 's'}"
+    return f"n = {lo}–{hi} runs"
 
 
 def fig8_caption(summary_df: pl.DataFrame) -> str:
