@@ -20,17 +20,9 @@ PROFILE = {"name": "stop-test", "base": "tiny", "tasks": ["box_place"], "time_li
            "planners": ["RRT-Connect"], "experiences": 5}
 
 
-def test_ctrl_c_and_kill_take_the_same_way_out():
-    from ertchd.cli._stop import _stop_on_signals
-
-    with _stop_on_signals("stopped"):
-        assert signal.getsignal(signal.SIGINT) is signal.getsignal(signal.SIGTERM)
-        assert callable(signal.getsignal(signal.SIGTERM))
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-
-
-def test_kill_during_trials(tmp_path):
-    """``kill`` (SIGTERM) while the trials run on a local cluster (Ctrl-C takes the same path)."""
+def _run_until_trials(tmp_path: Path) -> subprocess.Popen:
+    """``ertchd run`` of the small profile on a local cluster, returned once its trials run
+    (the progress board's plain line); stdout and stderr are pipes."""
     write_user_demos(tmp_path / "demos", "box_place", 3, 0, seed=0, duration=(2.0, 2.5))
     (tmp_path / "p.json").write_text(json.dumps(PROFILE))
     env = os.environ | {"ERTCHD_HOME": str(tmp_path / "home")}
@@ -42,14 +34,28 @@ def test_kill_during_trials(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     err_lines: list[str] = []
     deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:  # the progress board's plain line: the trials have begun
+    while time.monotonic() < deadline:
         line = proc.stderr.readline()
         if not line:
             break
         err_lines.append(line)
         if "planning trials" in line:
-            break
-    assert any("planning trials" in ln for ln in err_lines), "".join(err_lines)
+            return proc
+    raise AssertionError("".join(err_lines))
+
+
+def test_ctrl_c_and_kill_take_the_same_way_out():
+    from ertchd.cli._stop import _stop_on_signals
+
+    with _stop_on_signals("stopped"):
+        assert signal.getsignal(signal.SIGINT) is signal.getsignal(signal.SIGTERM)
+        assert callable(signal.getsignal(signal.SIGTERM))
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_kill_during_trials(tmp_path):
+    """``kill`` (SIGTERM) while the trials run on a local cluster (Ctrl-C takes the same path)."""
+    proc = _run_until_trials(tmp_path)
     time.sleep(2.0)
     family = psutil.Process(proc.pid).children(recursive=True)
     assert family, "a local cluster and Prefect's server are children of the run"
@@ -73,25 +79,7 @@ def test_kill_9_of_the_run_leaves_no_process_behind(tmp_path):
     the local cluster's processes within seconds (issue 25, item 4)."""
     from ertchd._watchdog import GRACE_SECONDS, POLL_SECONDS
 
-    write_user_demos(tmp_path / "demos", "box_place", 3, 0, seed=0, duration=(2.0, 2.5))
-    (tmp_path / "p.json").write_text(json.dumps(PROFILE))
-    env = os.environ | {"ERTCHD_HOME": str(tmp_path / "home")}
-    for key in ("PREFECT_HOME", "ERTCHD_STORE", "PREFECT_API_URL"):
-        env.pop(key, None)
-    cmd = [sys.executable, "-m", "ertchd.cli", "run", "--profile", "p.json", "--demos", "demos",
-           "--out", "run", "--workers", "1"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-    lines: list[str] = []
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        if not line:
-            break
-        lines.append(line)
-        if "planning trials" in line:
-            break
-    assert any("planning trials" in ln for ln in lines), "".join(lines)
+    proc = _run_until_trials(tmp_path)
     time.sleep(2.0)
     family = psutil.Process(proc.pid).children(recursive=True)
     watchdogs = [p for p in family if "ertchd._watchdog" in " ".join(p.cmdline())]
