@@ -83,6 +83,9 @@ def run(
         raise CliError(f"--demos {demos}: {exc}") from None
     except ValueError as exc:  # RunFolderError, or a bad --profile next to --resume
         raise CliError(str(exc)) from None
+    # Prefect's API takes 10-25 s to start: say at once what is starting, and where.
+    typer.echo(f"ertchd run: profile {prof.name!r}, seed {seed}, {len(prof.tasks)} task(s), "
+               f"{len(prof.planners)} planners, into {out}; starting Prefect's local API …", err=True)
     stopped = (f"stopped: finished stages and trials are kept; continue with `ertchd run --resume "
                f"--out {out}" + (f" --demos {demos}" if demos else "")
                + "".join(f" --scene {f}" for f in scene or ()) + "`")
@@ -214,15 +217,24 @@ def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_arg
 
 
 def _print_outputs(result: dict[str, Any]) -> None:
-    """Where a finished run's outputs are, how to look at them and how to check them later."""
+    """Where a finished run's outputs are, how to look at them and how to check them later:
+    every recording by name, the store and the Prefect history the run used."""
     run_dir = Path(result["run_dir"])
     typer.echo(f"\nrun folder:  {run_dir}")
     if result.get("report"):
         typer.echo(f"report:      {result['report']}")
         typer.echo(f"figure:      {run_dir / 'report' / 'fig8.png'}")
-    typer.echo(f"recordings:  rerun {run_dir}/*/*/recordings/*.rrd   (or any single .rrd)")
-    typer.echo(f"MCAP:        {run_dir}/**/*.mcap (Foxglove, `rerun mcap convert`)")
+    rrds = sorted(run_dir.rglob("*.rrd"))
+    typer.echo(f"recordings:  {len(rrds)} Rerun recordings (open one with `rerun FILE.rrd`), "
+               f"{len(list(run_dir.rglob('*.mcap')))} MCAP files beside them "
+               "(Foxglove, `rerun mcap convert`):")
+    for p in rrds:
+        typer.echo(f"             {p.relative_to(run_dir)}")
     typer.echo(f"check later: ertchd verify {run_dir}")
+    typer.echo(f"store:       {os.environ.get('ERTCHD_STORE', '?')} (the stage cache; a run from "
+               "another folder uses its own unless ERTCHD_STORE or --store names this one)")
+    typer.echo(f"Prefect:     history in {os.environ.get('PREFECT_HOME', '?')}; see it with "
+               f"`PREFECT_HOME={os.environ.get('PREFECT_HOME', '?')} prefect server start`")
 
 
 def verify(
