@@ -15,6 +15,7 @@ mapped experience's valid prefix from the start.  ``--max-iterations K`` caps th
 instead of relying on the clock alone: the same search on any machine (the time limit still
 applies).  Wall-time figures need a quiet machine; note the load average printed at the end.
 
+    python benchmarks/prior_ablation.py --build /tmp/abl --channel rgb --problems 10
     python benchmarks/prior_ablation.py --run runs/quick-... --channel rgb --problems 10
     python benchmarks/prior_ablation.py --db shelf_pick=db.parquet --problems 10 --max-iterations 3000
 """
@@ -112,11 +113,35 @@ def run(dbs: dict[str, Path], n: int, seed: int, max_iterations: int | None,
     return out
 
 
+def build_databases(work: Path, tasks: list[str], channel: str, trials: int, seed: int) -> dict[str, Path]:
+    """Record ``trials`` demonstrations per target of each task (or reuse them from ``work``)
+    and build ERTC-HD's database from their averaged feature, as the experiences stage does."""
+    from ertchd.demo import load_demonstrations, record_demonstrations
+    from ertchd.experience import build_human_database
+    from ertchd.feature import average_feature
+
+    out = {}
+    for task in tasks:
+        folder = work / f"{task}-{channel}"
+        if not (folder / "manifest.json").exists():
+            record_demonstrations(task, channel, folder, trials_per_target=trials, seed=seed)
+        demos = load_demonstrations(folder)
+        mean = average_feature([(d.t, d.elbow, d.wrist) for d in demos]).mean
+        path = work / f"{task}-{channel}.parquet"
+        if not path.exists():
+            build_human_database(task, channel, mean, n=100, seed=seed)[0].save(path)
+        out[task] = path
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--run", type=Path, help="a run folder: its experiences/<task>-<channel> databases")
     ap.add_argument("--channel", default="rgb", help="the run's channel (condition 1: rgb)")
     ap.add_argument("--db", action="append", default=[], help="task=PATH of a database (repeatable)")
+    ap.add_argument("--build", type=Path, help="record --trials demonstrations per target of --channel "
+                    "and build each task's database in this folder (reused when there)")
+    ap.add_argument("--trials", type=int, default=1, help="demonstrations per target for --build")
     ap.add_argument("--tasks", default="shelf_pick,box_place,hook_hang")
     ap.add_argument("--problems", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
@@ -130,8 +155,11 @@ def main() -> None:
     if a.run:
         for task in a.tasks.split(","):
             dbs.setdefault(task, str(a.run / "experiences" / f"{task}-{a.channel}" / "database.parquet"))
+    if a.build:
+        for task, path in build_databases(a.build, a.tasks.split(","), a.channel, a.trials, a.seed).items():
+            dbs.setdefault(task, str(path))
     if not dbs:
-        ap.error("give --run RUN or --db task=PATH")
+        ap.error("give --run RUN, --build DIR or --db task=PATH")
     t0 = time.perf_counter()
     res = run({t: Path(p) for t, p in dbs.items()}, a.problems, a.seed, a.max_iterations, a.time_limit,
               tuple(a.planners.split(",")), a.radius)
