@@ -24,6 +24,14 @@ from ertchd.experience._database import (
     ExperienceDatabase,
     ExperienceDatabaseError,
 )
+from ertchd.experience._demos import (
+    DEMO_GMR_COMPONENTS,
+    DEMO_GMR_REG_COVAR,
+    DemoPaths,
+    DemoPathsError,
+    demo_joint_paths,
+    fit_demo_gmr,
+)
 from ertchd.experience._generate import (
     DEFAULT_GOAL_SPREAD,
     DEFAULT_START_SPREAD,
@@ -35,8 +43,12 @@ from ertchd.experience._quality import experience_quality, quality_summary
 from ertchd.experience._query import QueryExperiences
 
 __all__ = [
+    "DEMO_GMR_COMPONENTS",
+    "DEMO_GMR_REG_COVAR",
     "DEFAULT_GOAL_SPREAD",
     "DEFAULT_START_SPREAD",
+    "DemoPaths",
+    "DemoPathsError",
     "FORMAT_VERSION",
     "METADATA_KEY",
     "ExperienceDatabase",
@@ -45,7 +57,9 @@ __all__ = [
     "QueryExperiences",
     "build_human_database",
     "build_rrtc_database",
+    "demo_joint_paths",
     "experience_quality",
+    "fit_demo_gmr",
     "fit_feature_dmp",
     "fit_gmr",
     "generate_experiences",

@@ -1,0 +1,219 @@
+"""GMR-RRT-demos' model: a Gaussian mixture fitted to the demonstrations themselves (issue 26).
+
+The paper's GMR-RRT is fitted to "the same 100 path experiences as those of ERTC-HD"
+(§IV-B.3; :func:`ertchd.experience.fit_gmr`): DMP rollouts of the channel's *averaged* feature
+toward start/goal draws ±0.30 m around the task's means.  GMR-RRT-demos, a separate planner
+row beyond the paper, learns instead from what a conventional LfD planner would see, the
+demonstrations of its condition **each mapped to the robot on its own**:
+
+1. per demonstration, its filtered feature resampled to 101 points of its own normalized time
+   (``FeatureResult.per_demo``, the phase of waypoint ``i`` is ``i / 100``) — no averaging;
+2. the task frame's feature → TCP mapping (:meth:`ertchd.tasks.TaskFrame.tcp_poses`) — no DMP,
+   no generalization to drawn starts and goals;
+3. closed-form IK at every waypoint restricted to the problems' IK family
+   (:data:`ertchd.tasks.PROBLEM_FAMILY`) and the exact minimum-jerk branch choice
+   (:func:`ertchd.experience.select_branches`), the same as an ERTC-HD experience;
+4. a demonstration is **dropped** (and counted, with its reason) when a waypoint has no IK
+   solution at all (``"no_ik"``), none in the family (``"family"``), or its branch choice has
+   a maximum jerk above 1.0 (``"jerk"``): the paper's rejection rule for experiences (e.g.
+   one of the six shelf motion-capture demonstrations of seed 0, whose minimum-jerk path has a
+   wrist flip of π, jerk 3.14);
+5. the mixture (phase, q) fitted to the kept joint paths (:func:`fit_demo_gmr`).
+
+Condition 2 learns from the motion-capture demonstrations, condition 1 from the RGB ones,
+the same channels as every other human-derived planner input.
+
+Choices of the mixture, beside the original GMR-RRT's (``fit_gmr``: K = 8 as ref. [20]'s GMR-RRT*,
+``reg_covar`` 1e-6 rad², fitted to ERTC-HD's 100 experiences = 10 100 samples, which spread
+over the ±0.30 m start/goal draws and keep any component well conditioned):
+
+``DEMO_GMR_COMPONENTS = 3``
+    The built-in profiles record 1–2 demonstrations per target (6–16 paths; the paper's 10 per
+    target give 60–80): 600–1600 samples, but strongly correlated (each path is one smooth
+    curve), so the evidence is a handful of independent curves.  A component has
+    1 + 7 + 28 = 36 free parameters, and with K = 8 EM spends components on single
+    demonstrations' stretches.  Chosen by leave-one-demonstration-out log-likelihood (mean per
+    held-out waypoint) on the motion-capture demonstrations, one per target, over
+    K ∈ {2, 3, 5, 8} × reg ∈ {1e-6, 1e-4, 1e-3, 1e-2}: the best cell is K = 5 / 2 / 3 for
+    shelf / box / hooks, and K = 3 is within 0.7 nats of each task's best at its best
+    regularization; K = 8 is below K = 3 in 11 of the 12 (task, regularization) cells.  The held-out
+    demonstration is of a target the model did not see, as a condition-1 problem is.
+``DEMO_GMR_REG_COVAR = 1e-2`` rad² (a 0.1 rad standard-deviation floor per joint)
+    GMR-RRT's 1e-6 leaves a component fitted to a few curves nearly singular (rank one along
+    the curve): across the curve its samples stay within milliradians of one demonstration,
+    and a held-out demonstration of another target is extremely unlikely (mean log-likelihood
+    per waypoint −1537 on the shelf, −1637 on the hooks at K = 8).  The same cross-validation,
+    summed over the three tasks at K = 3, prefers 1e-2 (+7.9 nats) to 1e-3 (−4.6) and 1e-4
+    (−121); box_place alone prefers 1e-4 (+8.7 against +4.8).  The fraction of the model's
+    samples that are collision-free in the nominal scenes
+    (K = 3, 2000 samples) moves by at most 0.04 between 1e-6 and 1e-2 on any task, near the
+    goal (phase >= 0.8) by at most 0.12 without a trend (box_place 0.60–0.72), so the floor
+    widens the bias region around the demonstrations without sending more samples into
+    obstacles.
+
+Sampling, tree growth and the 1 : 1 ratio are GMR-RRT's (:class:`ertchd.planners.GMRRRT`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ertchd.experience._branch import select_branches
+from ertchd.experience._generate import _candidates
+from ertchd.feature import N_POINTS
+from ertchd.planners import GaussianMixtureRegression
+from ertchd.robot import ik_batch
+from ertchd.tasks import PROBLEM_FAMILY, TaskDef, get_task
+from ertchd.tasks._frame import task_frame
+
+__all__ = [
+    "DEMO_GMR_COMPONENTS",
+    "DEMO_GMR_REG_COVAR",
+    "DemoPaths",
+    "DemoPathsError",
+    "demo_joint_paths",
+    "fit_demo_gmr",
+]
+
+DEMO_GMR_COMPONENTS = 3
+"""Mixture components of GMR-RRT-demos' model (module docstring: why not GMR-RRT's 8)."""
+DEMO_GMR_REG_COVAR = 1e-2
+"""Covariance regularization of GMR-RRT-demos' model, rad² (module docstring)."""
+DEMO_MAX_JERK = 1.0
+"""A demonstration's joint path is dropped above this maximum jerk (the experiences' rule)."""
+
+
+class DemoPathsError(ValueError):
+    """No demonstration could be mapped to the robot (every one was dropped)."""
+
+
+@dataclass(frozen=True)
+class DemoPaths:
+    """The demonstrations mapped to the robot one by one (:func:`demo_joint_paths`).
+
+    Attributes
+    ----------
+    task, channel : str
+    paths : ndarray, shape (m, 101, 6)
+        Joint paths of the kept demonstrations (minimum-jerk branches in ``family``).
+    names : tuple of str, length m
+        The kept demonstrations, in input order.
+    max_jerks : ndarray, shape (m,)
+        Maximum jerk of each kept path (rad per step**3).
+    dropped : dict of str to str
+        Dropped demonstration → reason (``"no_ik at waypoint 37"``, ``"family at waypoint 0"``,
+        ``"jerk 1.42"``).
+    family : int or None
+        IK family of the paths.
+    """
+
+    task: str
+    channel: str
+    paths: NDArray[np.float64]
+    names: tuple[str, ...]
+    max_jerks: NDArray[np.float64]
+    dropped: dict[str, str] = field(default_factory=dict)
+    family: int | None = PROBLEM_FAMILY
+
+    def summary(self) -> dict[str, Any]:
+        """The counts for ``generation.json``: demonstrations given, used and dropped (why)."""
+        reasons = [r.split()[0] for r in self.dropped.values()]
+        return {"task": self.task, "channel": self.channel,
+                "demonstrations": len(self.names) + len(self.dropped), "used": len(self.names),
+                "dropped": len(self.dropped),
+                "dropped_by_reason": {k: reasons.count(k) for k in ("no_ik", "family", "jerk")},
+                "dropped_demos": dict(self.dropped), "ik_family": self.family,
+                "max_jerk": float(self.max_jerks.max()) if len(self.max_jerks) else None}
+
+
+def demo_joint_paths(task: str | TaskDef, channel: str, per_demo: ArrayLike,
+                     names: Sequence[str] | None = None, *, family: int | None = PROBLEM_FAMILY,
+                     max_jerk: float = DEMO_MAX_JERK) -> DemoPaths:
+    """Each demonstration's feature mapped to a robot joint path on its own (module docstring).
+
+    Parameters
+    ----------
+    task : str or TaskDef
+        Its task frame maps features to TCP poses.
+    channel : str
+        Label recorded in the result ("mocap", "rgb", "user").
+    per_demo : array_like, shape (k, 101, 5)
+        Per-demonstration features (``FeatureResult.per_demo``, ``feature.npz["per_demo"]``).
+    names : sequence of str, optional
+        Demonstration names (default ``"demo <i>"``).
+    family : int or None
+        IK family of the paths; default the problems' (None: any branch).
+    max_jerk : float
+        Drop a demonstration whose minimum-jerk path exceeds this maximum jerk.
+
+    Returns
+    -------
+    DemoPaths
+
+    Raises
+    ------
+    ValueError
+        ``per_demo`` not a finite (k >= 1, 101, 5) array, or ``names`` of another length.
+    DemoPathsError
+        Every demonstration was dropped (the message gives each one's reason).
+    """
+    feats = np.asarray(per_demo, dtype=float)
+    if feats.ndim != 3 or feats.shape[0] < 1 or feats.shape[1:] != (N_POINTS, 5):
+        raise ValueError(f"per-demonstration features must have shape (k, {N_POINTS}, 5), got "
+                         f"{feats.shape}; use feature.npz's per_demo (written by the feature stage)")
+    if not np.all(np.isfinite(feats)):
+        raise ValueError("per-demonstration features contain NaN or inf; rerun the feature stage")
+    labels = [f"demo {i}" for i in range(len(feats))] if names is None else [str(n) for n in names]
+    if len(labels) != len(feats):
+        raise ValueError(f"got {len(labels)} names for {len(feats)} demonstrations")
+    tdef = get_task(task)
+    frame = task_frame(tdef)
+    kept, kept_names, jerks, dropped = [], [], [], {}
+    for name, feat in zip(labels, feats, strict=True):
+        cands = _candidates(frame.tcp_poses(feat), None, ik_batch, family)
+        if isinstance(cands, tuple):
+            reason, point = cands
+            dropped[name] = f"{reason} at waypoint {point}"
+            continue
+        choice = select_branches(cands)
+        if choice.max_jerk > max_jerk:
+            dropped[name] = f"jerk {choice.max_jerk:.3g}"
+            continue
+        kept.append(choice.path)
+        kept_names.append(name)
+        jerks.append(choice.max_jerk)
+    if not kept:
+        why = "; ".join(f"{k}: {v}" for k, v in dropped.items())
+        raise DemoPathsError(f"{tdef.name}/{channel}: none of the {len(feats)} demonstrations maps to "
+                             f"a robot path in IK family {family} with max jerk <= {max_jerk:g} ({why}); "
+                             "record demonstrations within the robot's reach")
+    return DemoPaths(tdef.name, channel, np.asarray(kept), tuple(kept_names), np.asarray(jerks),
+                     dropped, family)
+
+
+def fit_demo_gmr(paths: DemoPaths | ArrayLike, n_components: int = DEMO_GMR_COMPONENTS,
+                 reg_covar: float = DEMO_GMR_REG_COVAR, seed: int = 0) -> GaussianMixtureRegression:
+    """GMR-RRT-demos' model: a mixture over (phase, q) of the demonstrations' joint paths.
+
+    Parameters
+    ----------
+    paths : DemoPaths or array_like, shape (m, 101, 6)
+        From :func:`demo_joint_paths`.
+    n_components, reg_covar : int, float
+        See :data:`DEMO_GMR_COMPONENTS` and :data:`DEMO_GMR_REG_COVAR` (module docstring).
+    seed : int
+        Seed of the k-means++ initialization.
+
+    Returns
+    -------
+    GaussianMixtureRegression
+        Fitted; phase ``i / 100`` for waypoint ``i`` (each demonstration's normalized time).
+    """
+    arr = paths.paths if isinstance(paths, DemoPaths) else np.asarray(paths, dtype=float)
+    return GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar,
+                                     seed=seed).fit(arr)
