@@ -13,7 +13,8 @@ stage                          writes below ``out``
 :func:`feature_stage`          ``feature.npz`` (mean (101, 5), per demo, raw, gaps, DMP
                                rollouts), ``dmp.npz``, recordings
 :func:`experiences_stage`      ``database.parquet`` (ERTC-HD), ``gmr.npz`` (GMR-RRT),
-                               ``generation.json``, recordings
+                               ``gmr_demos.npz`` (GMR-RRT-demos), ``generation.json``,
+                               recordings
 =============================  ==============================================================
 """
 
@@ -27,7 +28,16 @@ import numpy as np
 
 from ertchd._progress import report_progress
 from ertchd.demo import DemoDataError, import_user_demonstrations, load_demonstrations, record_demonstrations
-from ertchd.experience import build_human_database, fit_feature_dmp, fit_gmr, quality_summary, save_gmr
+from ertchd.experience import (
+    DemoPathsError,
+    build_human_database,
+    demo_joint_paths,
+    fit_demo_gmr,
+    fit_feature_dmp,
+    fit_gmr,
+    quality_summary,
+    save_gmr,
+)
 from ertchd.feature import average_feature
 from ertchd.record import (
     write_demonstration_recordings,
@@ -107,8 +117,8 @@ def feature_stage(task: Any, demos: Path, out: Path) -> Any:
         A demonstrations folder (``manifest.json`` and one folder per demo).
     out : Path
         Receives ``feature.npz`` (``mean`` (101, 5), ``per_demo`` (k, 101, 5), ``raw``,
-        ``gaps_filled`` (k,), ``rollouts`` (1 + ROLLOUT_GOALS, 101, 5)), ``dmp.npz`` and the
-        feature recording.
+        ``gaps_filled`` (k,), ``names`` (k,) the demonstrations' ids, ``rollouts``
+        (1 + ROLLOUT_GOALS, 101, 5)), ``dmp.npz`` and the feature recording.
 
     Returns
     -------
@@ -135,7 +145,8 @@ def feature_stage(task: Any, demos: Path, out: Path) -> Any:
     rollouts = np.stack([dmp.rollout(res.mean[0], res.mean[-1])] + [dmp.rollout(start, g) for g in goals])
     out.mkdir(parents=True, exist_ok=True)
     np.savez(out / "feature.npz", mean=res.mean, per_demo=res.per_demo, raw=res.raw,
-             gaps_filled=np.asarray(res.gaps_filled), rollouts=rollouts)
+             gaps_filled=np.asarray(res.gaps_filled), names=np.asarray(res.names, dtype=str),
+             rollouts=rollouts)
     np.savez(out / "dmp.npz", weights=dmp.weights_, x0=dmp.x0_, g=dmp.g_)
     write_feature_recordings(res, out / "recordings", f"{name}-{demo_list.manifest.channel}",
                              rollouts=rollouts)
@@ -143,7 +154,7 @@ def feature_stage(task: Any, demos: Path, out: Path) -> Any:
 
 
 def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: int, seed: int) -> Any:
-    """ERTC-HD's database of ``n`` experiences and GMR-RRT's model from a feature.
+    """ERTC-HD's database of ``n`` experiences, GMR-RRT's and GMR-RRT-demos' models from a feature.
 
     Parameters
     ----------
@@ -154,9 +165,12 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
     feature : Path
         ``feature.npz`` written by :func:`feature_stage`.
     out : Path
-        Receives ``database.parquet``, ``gmr.npz``, ``generation.json`` (draws and
-        rejections, and the database's joint-space quality: `quality_summary`) and the experiences
-        recording.
+        Receives ``database.parquet``, ``gmr.npz`` (GMR-RRT: fitted to the database, as the
+        paper), ``gmr_demos.npz`` (GMR-RRT-demos: fitted to each demonstration's own joint path,
+        :mod:`ertchd.experience._demos`; not written when every demonstration was dropped),
+        ``generation.json`` (draws and rejections, the database's joint-space quality:
+        `quality_summary`, and ``gmr_demos``: demonstrations used and dropped, or the error)
+        and the experiences recording.
     n, seed : int
         Experiences wanted; the root seed (the draws use the ``experiences/draws`` stream).
 
@@ -166,13 +180,27 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
     """
     with np.load(feature) as z:
         mean = z["mean"]
+        if "per_demo" not in z:
+            raise ValueError(f"{feature} has no per_demo features (written before GMR-RRT-demos); "
+                             "rerun the feature stage")
+        per_demo = z["per_demo"]
+        names = [str(v) for v in z["names"]] if "names" in z else None
     db, result = build_human_database(task, channel, mean, n=n, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     db.save(out / "database.parquet")
     save_gmr(fit_gmr(db), out / "gmr.npz")
+    try:
+        demo_paths = demo_joint_paths(task, channel, per_demo, names)
+    except DemoPathsError as exc:
+        # The paper's planners do not need it: the stage goes on, GMR-RRT-demos' trials fail naming this.
+        demos_info: dict[str, Any] = {"error": str(exc)}
+    else:
+        save_gmr(fit_demo_gmr(demo_paths), out / "gmr_demos.npz")
+        demos_info = demo_paths.summary()
     (out / "generation.json").write_text(json.dumps({"summary": result.summary(), "draws": result.draws,
                                                      "rejections": result.rejections,
-                                                     "quality": quality_summary(db.paths)}, indent=1))
+                                                     "quality": quality_summary(db.paths),
+                                                     "gmr_demos": demos_info}, indent=1))
     write_experience_recordings(build_scene(task, 0), db.paths, out / "recordings",
                                 f"{_task(task)[1]}-{channel}")
     return result

@@ -92,7 +92,7 @@ def localize_context(context: Any) -> Any:
     (:func:`local_copy` of each object-store URL in it)."""
     import dataclasses
 
-    fields = ("human_databases", "rrtc_databases", "gmr_models")
+    fields = ("human_databases", "rrtc_databases", "gmr_models", "gmr_demo_models")
     if not any(_url_fs(p) for f in fields for p in getattr(context, f).values()):
         return context
     return dataclasses.replace(context, **{f: {k: local_copy(p) for k, p in getattr(context, f).items()}

@@ -256,17 +256,20 @@ def _trial_context(prof: Any, seed: int, channels: list[str], refs: dict[str, Fi
     database and model (the object store's copy for one), and the planners' settings."""
     from ertchd.bench import TrialContext
 
-    human, gmr, rrtc = {}, {}, {}
+    human, gmr, gmr_demos, rrtc = {}, {}, {}, {}
     for t in prof.tasks:
         for ch in channels:
             e = refs[f"experiences/{t}-{'user' if user else ch}"]
             # Where the trials' workers find them (the object store's copy for one).
             human[f"{t}/{ch}"] = shared_location(Path(e.path) / "database.parquet")
             gmr[f"{t}/{ch}"] = shared_location(Path(e.path) / "gmr.npz")
+            if (Path(e.path) / "gmr_demos.npz").exists():  # none when every demonstration was dropped
+                gmr_demos[f"{t}/{ch}"] = shared_location(Path(e.path) / "gmr_demos.npz")
         r = refs.get(f"rrtc-experiences/{t}")
         if r is not None and (Path(r.path) / "database.parquet").exists():  # none if the budget ran out
             rrtc[t] = shared_location(Path(r.path) / "database.parquet")
-    return TrialContext(human_databases=human, rrtc_databases=rrtc, gmr_models=gmr, problem_seed=seed,
+    return TrialContext(human_databases=human, rrtc_databases=rrtc, gmr_models=gmr,
+                        gmr_demo_models=gmr_demos, problem_seed=seed,
                         ertc_radius=prof.ertc_radius, ertc_min_frac=prof.ertc_min_frac,
                         ertc_max_frac=prof.ertc_max_frac, scenes=scenes)
 

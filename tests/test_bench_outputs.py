@@ -30,11 +30,11 @@ from ertchd.bench import (
 )
 from ertchd.bench._arena import STATUS_TO_OMPL
 
-# ERTC-line last: each planner's index seeds its draws, so the others keep theirs
+# Later planners appended: each planner's index seeds its draws, so the others keep theirs
 PLANNERS = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect", "ERTC-line",
-            "ERTC-HD-query")
+            "ERTC-HD-query", "GMR-RRT-demos")
 RATE = {"ERTC-HD": 0.95, "ERTC-line": 0.6, "ERTC-HD-query": 0.9, "ERTC-RRTC": 0.8, "GMR-RRT": 0.5,
-        "RRT-Connect": 0.2, "OMPL-RRTConnect": 0.2}
+        "RRT-Connect": 0.2, "OMPL-RRTConnect": 0.2, "GMR-RRT-demos": 0.5}
 
 
 def _measure(spec: TrialSpec) -> dict:
@@ -237,7 +237,7 @@ def test_arena_db_schema_and_counts(table, tmp_path):
             "bestPlannerConfigsPerExperiment",
         } <= names
         assert conn.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 6
-        assert conn.execute("SELECT COUNT(*) FROM plannerConfigs").fetchone()[0] == 7
+        assert conn.execute("SELECT COUNT(*) FROM plannerConfigs").fetchone()[0] == 8  # planners
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == table.height
         assert conn.execute("SELECT COUNT(*) FROM progress").fetchone()[0] == 0
         assert conn.execute("SELECT COUNT(*) FROM enums WHERE name = 'status'").fetchone()[0] == len(
@@ -269,7 +269,8 @@ def test_arena_db_schema_and_counts(table, tmp_path):
         prof = get_profile("quick")
         runs = prof.n_problems("hook_hang", "condition1") * prof.repeats
         assert row == (prof.time_limit("hook_hang"), runs, "0", "hook_hang", "condition1")
-        assert conn.execute("SELECT COUNT(*) FROM bestPlannerConfigsPerExperiment").fetchone()[0] == 42
+        best = conn.execute("SELECT COUNT(*) FROM bestPlannerConfigsPerExperiment").fetchone()[0]
+        assert best == 6 * 8  # cells x planners
     write_arena_db(tmp_path / "arena.db", table.head(5))  # replaced, not appended
     with sqlite3.connect(tmp_path / "arena.db") as conn:
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 5
@@ -379,7 +380,7 @@ def test_write_report_writes_everything(table, tmp_path):
     ):
         assert (tmp_path / name).stat().st_size > 0
     assert len(paths["logs"]) == 6 and all(p.exists() for p in paths["logs"])
-    assert pl.read_parquet(tmp_path / "summary.parquet").height == 42  # 6 cells x 7 planners
+    assert pl.read_parquet(tmp_path / "summary.parquet").height == 48  # 6 cells x 8 planners
     assert pl.read_parquet(tmp_path / "trials.parquet").height == table.height
     md = (tmp_path / "report.md").read_text()
     assert "quick" in md
@@ -387,7 +388,7 @@ def test_write_report_writes_everything(table, tmp_path):
     assert "### ERTC-HD vs ERTC-line" in md and "### ERTC-HD-query vs ERTC-line" in md
     sig = pl.read_csv(tmp_path / "significance.csv")
     assert sig.filter(pl.col("ours") == "ERTC-HD-query")["baseline"].unique().to_list() == ["ERTC-line"]
-    assert sig.filter(pl.col("ours") == "ERTC-HD").height == 6 * 6  # 6 cells x the other planners
+    assert sig.filter(pl.col("ours") == "ERTC-HD").height == 6 * 7  # 6 cells x the other planners
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
 
 

@@ -28,8 +28,9 @@ def test_paper_profile_is_the_papers_protocol():
     assert p.repeats == 20
     assert [p.time_limit(t) for t in p.tasks] == [60.0, 20.0, 60.0]
     counts = {(t, "condition2"): n for t, n in zip(p.tasks, (6, 8, 7), strict=True)}
-    # 7 planners x 20 repeats x (100 + 6 | 8 | 7 problems) x limit
-    assert worst_case_seconds(p, counts) == pytest.approx(7 * 20 * (106 * 60 + 108 * 20 + 107 * 60))
+    # 8 planners x 20 repeats x (100 + 6 | 8 | 7 problems) x limit
+    assert len(p.planners) == 8 and "GMR-RRT-demos" in p.planners and "GMR-RRT" in p.planners
+    assert worst_case_seconds(p, counts) == pytest.approx(8 * 20 * (106 * 60 + 108 * 20 + 107 * 60))
 
 
 def test_quick_fits_ten_minutes_on_two_cores_even_if_everything_times_out():
@@ -37,6 +38,8 @@ def test_quick_fits_ten_minutes_on_two_cores_even_if_everything_times_out():
     assert set(q.planners) == set(BENCHMARK_PLANNERS)
     assert [q.time_limit(t) for t in q.tasks] == [10.0, 5.0, 10.0]
     assert worst_case_seconds(q, workers=2) <= 600 - 60
+    assert worst_case_seconds(q) == 16 * (10 + 5 + 10) * 2 == 800  # the docstring's arithmetic
+    assert "16 x (10 + 5 + 10) x 2 = 800" in (profiles_module.__doc__ or "")
     t = get_profile("tiny")
     assert t.repeats == 1 and all(t.n_problems(a, c) == 1 for a in t.tasks for c in t.conditions)
     assert {t.time_limit(a) for a in t.tasks} == {2.0}
@@ -50,10 +53,10 @@ def test_standard_profile_budget_as_documented():
     assert [s.n_problems(t, "condition1") for t in s.tasks] == [5, 10, 5]
     assert all(s.n_problems(t, "condition2") is None for t in s.tasks)  # all 6 / 8 / 7
     assert s.repeats == 1
-    # the docstring's arithmetic: 7 planners x (11 x 60 + 18 x 20 + 12 x 60) s, halved on 2 workers
-    assert worst_case_seconds(s) == 7 * (11 * 60 + 18 * 20 + 12 * 60) == 12180
-    assert worst_case_seconds(s, workers=2) == 6090.0
-    assert "6090 s = 101.5 min" in (profiles_module.__doc__ or "")
+    # the docstring's arithmetic: 8 planners x (11 x 60 + 18 x 20 + 12 x 60) s, halved on 2 workers
+    assert worst_case_seconds(s) == 8 * (11 * 60 + 18 * 20 + 12 * 60) == 13920
+    assert worst_case_seconds(s, workers=2) == 6960.0
+    assert "6960 s = 116 min" in (profiles_module.__doc__ or "")
     # every cell has at least the report's evidence threshold of runs
     sizes = {"condition1": None, "condition2": CONDITION2_PROBLEMS}
     for t in s.tasks:

@@ -39,6 +39,10 @@ class TrialContext:
     gmr_models : dict
         ``"task/channel"`` → path of GMR-RRT's model (``save_gmr``); fitted from the human
         database when missing.
+    gmr_demo_models : dict
+        ``"task/channel"`` → path of GMR-RRT-demos' model (``gmr_demos.npz``, fitted to the
+        channel's demonstrations one by one: :mod:`ertchd.experience._demos`).  No fallback:
+        the demonstrations are not in the trial's inputs.
     problem_seed : int
         Seed of condition 1's problem sets.
     gmr_components : int
@@ -61,6 +65,7 @@ class TrialContext:
     human_databases: dict[str, str] = field(default_factory=dict)
     rrtc_databases: dict[str, str] = field(default_factory=dict)
     gmr_models: dict[str, str] = field(default_factory=dict)
+    gmr_demo_models: dict[str, str] = field(default_factory=dict)
     problem_seed: int = 0
     gmr_components: int = 8
     ertc_radius: float = ERTC_RADIUS
@@ -185,6 +190,15 @@ class TrialExecutor:
             gmr = self._memo(("gmr", key), lambda: load_gmr(path) if path else fit_gmr(
                 self._human(task, condition), self.context.gmr_components))
             return GMRRRT(gmr, name=name)
+        if name == "GMR-RRT-demos":
+            key = f"{task}/{CHANNEL_OF_CONDITION[condition]}"
+            try:
+                path = self.context.gmr_demo_models[key]
+            except KeyError:
+                raise KeyError(f"no GMR-RRT-demos model for {key}: the experiences stage writes "
+                               "gmr_demos.npz unless every demonstration was dropped (its "
+                               "generation.json says why)") from None
+            return GMRRRT(self._memo(("gmr-demos", key), lambda: load_gmr(path)), name=name)
         if name == "RRT-Connect":
             return RRTConnect(name=name)
         if name.startswith("OMPL-"):

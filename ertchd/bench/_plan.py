@@ -67,6 +67,9 @@ from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
 DATABASE_SOURCE = {"ERTC-HD": "human", "ERTC-HD-query": "human", "ERTC-RRTC": "rrtc"}
+#: The planners that take ``--gmr`` and the model file each expects (both in the same format):
+#: GMR-RRT's is fitted to the experiences (the paper), GMR-RRT-demos' to the demonstrations.
+GMR_MODEL_FILE = {"GMR-RRT": "gmr.npz", "GMR-RRT-demos": "gmr_demos.npz"}
 """Experience source each database-driven planner needs (``ExperienceDatabase.sources``)."""
 
 
@@ -274,16 +277,18 @@ def _make_planner(name: str, database: Any, gmr: Any, tdef: Any,
         if gmr is not None:
             notes.append(f"{name} does not use a GMR model; --gmr ignored")
         return ERTC(None, name=name, **TrialContext().ertc_settings()), None
-    for given, what in ((database, "database"), (gmr if name != "GMR-RRT" else None, "GMR model")):
+    uses_gmr = name in GMR_MODEL_FILE
+    for given, what in ((database, "database"), (gmr if not uses_gmr else None, "GMR model")):
         if given is not None:
             notes.append(f"{name} does not use a {what}; ignored")
-    if name == "GMR-RRT":
+    if uses_gmr:
+        file = GMR_MODEL_FILE[name]
         if gmr is None:
-            raise PlanQueryError("GMR-RRT needs its mixture model: give --gmr gmr.npz (written by "
+            raise PlanQueryError(f"{name} needs its mixture model: give --gmr {file} (written by "
                                  "`ertchd experiences` beside database.parquet)")
         p = Path(gmr)
         if not p.is_file():
-            raise PlanQueryError(f"GMR model {p} does not exist; give gmr.npz from `ertchd experiences`")
+            raise PlanQueryError(f"GMR model {p} does not exist; give {file} from `ertchd experiences`")
         try:
             model = load_gmr(p)
         except ValueError as exc:
@@ -483,7 +488,8 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         ERTC-HD: a human-derived database of the scene's task; ERTC-RRTC: an RRT-Connect
         database of it.  Others: not used.
     gmr : path, optional
-        GMR-RRT's model (``save_gmr``'s ``gmr.npz``); required for GMR-RRT.
+        GMR-RRT's model (``save_gmr``'s ``gmr.npz``) or GMR-RRT-demos' (``gmr_demos.npz``);
+        required for those two.
     planner : str
         One of :data:`ertchd.bench._profiles.PLANNERS`; ERTC planners use the benchmark's settings
         (``TrialContext().ertc_settings()``).
@@ -498,7 +504,7 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         PyBullet-only either way.
     max_iterations : int, optional
         Also stop after this many iterations (ERTC-HD, ERTC-line, ERTC-RRTC, GMR-RRT,
-        RRT-Connect): with it the same seed makes the same search on any machine.
+        GMR-RRT-demos, RRT-Connect): with it the same seed makes the same search on any machine.
 
     Returns
     -------

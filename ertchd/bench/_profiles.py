@@ -6,17 +6,18 @@ Four built-in profiles live in `PROFILES`:
     The paper's protocol (§IV-B, methods.md §1): condition 1 = 100 problems per task,
     condition 2 = all problems (6 / 8 / 7), 20 runs per problem, time limits 60 / 20 / 60 s,
     the paper's four planners plus OMPL's RRT-Connect as a peer check of ours, ERTC-line,
-    ERTC without experience (the ablation: does the human prior help?), and ERTC-HD-query
-    (ERTC-HD with the DMPs rolled out for each query; beyond the paper).
+    ERTC without experience (the ablation: does the human prior help?), ERTC-HD-query
+    (ERTC-HD with the DMPs rolled out for each query; beyond the paper) and GMR-RRT-demos
+    (GMR-RRT with its mixture fitted to the demonstrations themselves; beyond the paper).
 ``standard``
     Numbers worth reading on 2 cores in about an hour: the paper's time limits (60 / 20 / 60 s)
-    and all seven planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
+    and all eight planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
     1 run each, so every cell has at least 5 runs (the report's evidence threshold,
     ``MIN_RUNS`` in `ertchd.bench._paper`).  Budget, 2 workers:
 
     * worst case (`worst_case_seconds`, every trial at its limit):
-      ``7 planners x (11 x 60 + 18 x 20 + 12 x 60) s = 7 x 1740 s = 12180`` planner-seconds,
-      6090 s = 101.5 min on 2 workers.
+      ``8 planners x (11 x 60 + 18 x 20 + 12 x 60) s = 8 x 1740 s = 13920`` planner-seconds,
+      6960 s = 116 min on 2 workers.
     * expected: RRT-Connect and OMPL-RRTConnect almost always time out on the shelf and the
       hooks (OMPL: 3 % of nominal runs at 60 s, ``benchmarks/scene_difficulty.py``), and so do
       ERTC-RRTC and GMR-RRT in most cells (the quick profile's table in README.md).  Per
@@ -42,8 +43,8 @@ Four built-in profiles live in `PROFILES`:
     The whole pipeline within about 10 min on 2 cores: one demonstration per target and
     channel (6 / 8 / 7 per task), 100 human-derived experiences, up to 10 RRT-Connect
     experiences within 30 s per task (a bound; the hooks seldom get one), then 2 problems per
-    task and condition, 1 repeat, time limits 10 / 5 / 10 s, all seven planners: 84 trials, at
-    most ``14 x (10 + 5 + 10) x 2 = 700`` planner-seconds = 5.8 min on 2 workers (see
+    task and condition, 1 repeat, time limits 10 / 5 / 10 s, all eight planners: 96 trials, at
+    most ``16 x (10 + 5 + 10) x 2 = 800`` planner-seconds = 6.7 min on 2 workers (see
     `worst_case_seconds`) if every trial timed out.
 ``tiny``
     For tests and smoke runs: 1 problem, 1 repeat, 2 s per trial.
@@ -91,8 +92,10 @@ PAPER_PLANNERS: tuple[str, ...] = ("ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Conne
 #: straight joint-space line): the ablation that says whether the human prior helps.
 ABLATION_PLANNERS: tuple[str, ...] = ("ERTC-line",)
 #: Beyond the paper, each its own row: ERTC-HD with the DMPs rolled out for each query
-#: (``ertchd.experience.QueryExperiences``).
-EXTENSION_PLANNERS: tuple[str, ...] = ("ERTC-HD-query",)
+#: (``ertchd.experience.QueryExperiences``), and GMR-RRT with its mixture fitted to the
+#: condition's demonstrations mapped one by one to the robot instead of the paper's 100
+#: experiences (``ertchd.experience.fit_demo_gmr``, issue 26).
+EXTENSION_PLANNERS: tuple[str, ...] = ("ERTC-HD-query", "GMR-RRT-demos")
 #: What every built-in profile runs: the paper's planners, with the ablation and the extension
 #: beside ERTC-HD.
 BENCHMARK_PLANNERS: tuple[str, ...] = (PAPER_PLANNERS[0], *EXTENSION_PLANNERS, *ABLATION_PLANNERS,

@@ -207,7 +207,9 @@ def experiences(
     """Feature → DMPs → ERTC-HD's experience database and GMR-RRT's model from demonstrations.
 
     Writes ``feature.npz`` (mean (101, 5), per-demo filtered and raw), ``dmp.npz`` (weights),
-    ``database.parquet``, ``gmr.npz`` and ``generation.json`` (draws and rejections).
+    ``database.parquet``, ``gmr.npz`` (GMR-RRT), ``gmr_demos.npz`` (GMR-RRT-demos: the
+    demonstrations mapped to the robot one by one) and ``generation.json`` (draws and
+    rejections, demonstrations used and dropped).
     """
     import shutil
 
@@ -249,5 +251,6 @@ def experiences(
     shutil.rmtree(tmp)
     typer.echo(f"feature from {len(res.per_demo)} demonstrations ({sum(res.gaps_filled)} gap samples "
                f"filled); {gen.summary()}")
-    typer.echo(f"written {out}/feature.npz, dmp.npz, database.parquet, gmr.npz, recordings/")
+    models = "gmr.npz, gmr_demos.npz" if (out / "gmr_demos.npz").exists() else "gmr.npz"
+    typer.echo(f"written {out}/feature.npz, dmp.npz, database.parquet, {models}, recordings/")
 

@@ -54,10 +54,11 @@ def plan(
                                                        "frame), solved by IK near the start.")] = None,
     database: Annotated[Path | None, typer.Option(help="Experience database (.parquet) of the scene's "
                                                        "task: ERTC-HD's human one, or ERTC-RRTC's.")] = None,
-    gmr: Annotated[Path | None, typer.Option(help="GMR-RRT's model (gmr.npz from `ertchd experiences`).")]
+    gmr: Annotated[Path | None, typer.Option(help="GMR-RRT's model (gmr.npz from `ertchd experiences`), "
+                                                  "or GMR-RRT-demos' (gmr_demos.npz).")]
     = None,
     planner: Annotated[str, typer.Option(help="ERTC-HD, ERTC-line (no experience), ERTC-RRTC, "
-                                              "GMR-RRT, RRT-Connect, OMPL-RRTConnect or "
+                                              "GMR-RRT, GMR-RRT-demos, RRT-Connect, OMPL-RRTConnect or "
                                               "OMPL-BKPIECE1.")] = "ERTC-HD",
     target: Annotated[int, typer.Option(help="Target whose scene variant to use (a built-in task: "
                                              "its nominal scene).")] = 0,

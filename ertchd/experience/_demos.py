@@ -123,7 +123,11 @@ class DemoPaths:
     def summary(self) -> dict[str, Any]:
         """The counts for ``generation.json``: demonstrations given, used and dropped (why)."""
         reasons = [r.split()[0] for r in self.dropped.values()]
-        return {"task": self.task, "channel": self.channel,
+        given = len(self.names) + len(self.dropped)
+        why = "".join(f"; {k}: {v}" for k, v in self.dropped.items())
+        return {"text": f"{len(self.names)} of {given} demonstrations mapped to robot paths, "
+                        f"{len(self.dropped)} dropped{why}",
+                "task": self.task, "channel": self.channel,
                 "demonstrations": len(self.names) + len(self.dropped), "used": len(self.names),
                 "dropped": len(self.dropped),
                 "dropped_by_reason": {k: reasons.count(k) for k in ("no_ik", "family", "jerk")},
