@@ -148,9 +148,13 @@ def test_a_trial_context_of_urls_becomes_local_files(object_store, tmp_path):
     fs, root = store_fs(object_store)
     fs.pipe_file(f"{root}/experiences/k/p/database.parquet", b"parquet bytes")
     url = fs.unstrip_protocol(f"{root}/experiences/k/p/database.parquet")
-    ctx = TrialContext(human_databases={"box_place/mocap": url}, gmr_models={"box_place/mocap": "/a/gmr.npz"})
+    fs.pipe_file(f"{root}/experiences/k/p/gmr_demos.npz", b"demo model bytes")
+    demos_url = fs.unstrip_protocol(f"{root}/experiences/k/p/gmr_demos.npz")
+    ctx = TrialContext(human_databases={"box_place/mocap": url}, gmr_models={"box_place/mocap": "/a/gmr.npz"},
+                       gmr_demo_models={"box_place/mocap": demos_url})
     local = localize_context(ctx)
     assert Path(local.human_databases["box_place/mocap"]).read_bytes() == b"parquet bytes"
+    assert Path(local.gmr_demo_models["box_place/mocap"]).read_bytes() == b"demo model bytes"
     assert local.gmr_models == ctx.gmr_models  # a path stays a path
     plain = TrialContext(human_databases={"box_place/mocap": "/x/database.parquet"})
     assert localize_context(plain) is plain
