@@ -60,6 +60,7 @@ from ertchd.tasks import TASK_NAMES, problem_set
 from ertchd.world import PathAuditor, World, planner_problem
 
 PLANNERS = ("GMR-RRT", "GMR-RRT-demos")
+PHASES = ("cv", "capped", "limit", "fractions")
 CHANNEL = {"condition1": "rgb", "condition2": "mocap"}
 MODEL_FILE = {"GMR-RRT": "gmr.npz", "GMR-RRT-demos": "gmr_demos.npz"}
 LATE = 0.8
@@ -170,11 +171,16 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=1080.0, help="CPU seconds for the uncapped reruns")
     ap.add_argument("--condition1", type=int, default=5)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--phases", nargs="+", default=list(PHASES), choices=PHASES,
+                    help="what to run (limit needs capped)")
     args = ap.parse_args()
+    if "limit" in args.phases and "capped" not in args.phases:
+        ap.error("--phases limit reruns the capped phase's failures: add capped")
     World.prepare()
     print(load(), flush=True)
     inputs = build_inputs(args.demos, args.work)
-    cross_validation(args.work)
+    if "cv" in args.phases:
+        cross_validation(args.work)
     # No gmr_demos.npz when every demonstration was dropped: that cell's GMR-RRT-demos trials
     # fail, as the pipeline records them (TrialExecutor's KeyError).
     models = {(t, ch, name): load_gmr(e / MODEL_FILE[name])
@@ -183,6 +189,31 @@ def main() -> None:
     probs = {(t, c): problems(t, c, args.condition1) for t, c in cells}
     results: dict[str, Any] = {"cap": args.cap, "trials": [], "fractions": {}}
 
+    if "capped" in args.phases:
+        capped(args, cells, probs, models, results)
+    if "limit" in args.phases:
+        at_limits(args, cells, probs, models, results)
+    if "fractions" in args.phases:
+        print("\n3. collision-free fractions (mean over the cell's scenes; late = phase >= 0.8)", flush=True)
+        for t, c in cells:
+            ch = CHANNEL[c]
+            e = inputs[(t, ch)]
+            with np.load(args.work / "feature" / f"{t}-{ch}" / "feature.npz") as z:
+                try:
+                    demo_paths = demo_joint_paths(t, ch, z["per_demo"]).paths
+                except DemoPathsError:
+                    demo_paths = np.empty((0, 101, 6))
+            fr = fractions({n: models[(t, ch, n)] for n in PLANNERS if (t, ch, n) in models},
+                           ExperienceDatabase.load(e / "database.parquet"), demo_paths, probs[(t, c)])
+            results["fractions"][f"{t}/{c}"] = fr
+            print(f"  {t:10s} {c}  " + "  ".join(f"{k} {v:.2f}" for k, v in fr.items()), flush=True)
+    print(f"\ntotal CPU {cpu():.0f} s; {load()}", flush=True)
+    if args.out is not None:
+        args.out.write_text(json.dumps(results, indent=1))
+
+
+def capped(args: Any, cells: list[tuple[str, str]], probs: dict, models: dict, results: dict) -> None:
+    """Phase 1 (module docstring): every trial with the iteration cap."""
     print(f"\n1. capped at {args.cap} iterations (and the paper's limit); {load()}", flush=True)
     c0 = cpu()
     for t, c in cells:
@@ -201,6 +232,9 @@ def main() -> None:
                   f"  (time-limited {sum(r['time_limited'] for r in rs)}){none}", flush=True)
     print(f"  phase CPU {cpu() - c0:.0f} s; {load()}", flush=True)
 
+
+def at_limits(args: Any, cells: list[tuple[str, str]], probs: dict, models: dict, results: dict) -> None:
+    """Phase 2 (module docstring): the capped failures rerun at the paper's limits."""
     print(f"\n2. at the paper's limits, failures rerun uncapped (budget {args.budget:.0f} CPU s); {load()}",
           flush=True)
     c0 = cpu()
@@ -225,23 +259,6 @@ def main() -> None:
             print(f"  {t:10s} {c}  {name:14s} {sum(v)}/{len(v)} at {PAPER_TIME_LIMITS[t]:.0f} s "
                   f"(of {len(probs[(t, c)])} problems)", flush=True)
     print(f"  phase CPU {cpu() - c0:.0f} s; {load()}", flush=True)
-
-    print("\n3. collision-free fractions (mean over the cell's scenes; late = phase >= 0.8)", flush=True)
-    for t, c in cells:
-        ch = CHANNEL[c]
-        e = inputs[(t, ch)]
-        with np.load(args.work / "feature" / f"{t}-{ch}" / "feature.npz") as z:
-            try:
-                demo_paths = demo_joint_paths(t, ch, z["per_demo"]).paths
-            except DemoPathsError:
-                demo_paths = np.empty((0, 101, 6))
-        fr = fractions({n: models[(t, ch, n)] for n in PLANNERS if (t, ch, n) in models},
-                       ExperienceDatabase.load(e / "database.parquet"), demo_paths, probs[(t, c)])
-        results["fractions"][f"{t}/{c}"] = fr
-        print(f"  {t:10s} {c}  " + "  ".join(f"{k} {v:.2f}" for k, v in fr.items()), flush=True)
-    print(f"\ntotal CPU {cpu():.0f} s; {load()}", flush=True)
-    if args.out is not None:
-        args.out.write_text(json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":

@@ -163,3 +163,25 @@ def test_ertchd_plan_runs_gmr_rrt_demos_with_its_model(box_paths, tmp_path):
     assert (model["path"], model["kind"]) == (str(tmp_path / "gmr_demos.npz"), "gmr")
     with pytest.raises(PlanQueryError, match="GMR-RRT-demos needs its mixture model: give --gmr gmr_demos"):
         plan_query(TASK, p.start, p.goal, out=tmp_path / "r", **kw)
+
+
+def test_the_wrist_is_the_problems_not_a_flip_away(box_paths):
+    """The other-wrist twin of a path has the same poses and jerk; the one nearer HOME is kept."""
+    from ertchd.experience import path_cost
+    from ertchd.experience._demos import _home_wrist
+    from ertchd.tasks import problem_set
+    from ertchd.tasks._problems import HOME
+
+    path = box_paths.paths[3]
+    twin = path.copy()
+    twin[:, 3] += np.pi if path[:, 3].max() < 0 else -np.pi
+    twin[:, 4] *= -1.0
+    twin[:, 5] += np.pi if path[:, 5].max() < 0 else -np.pi
+    assert np.abs(fk(twin) - fk(path)).max() < 1e-9
+    assert path_cost(twin) == pytest.approx(path_cost(path), rel=1e-9)
+    assert np.allclose(_home_wrist(twin), path) and np.allclose(_home_wrist(path), path)
+    assert np.linalg.norm(path[0] - HOME) < np.linalg.norm(twin[0] - HOME)
+    # every kept demonstration starts and ends near its own slot's problem (a wrist flip: > 2 rad)
+    for name, q in zip(box_paths.names, box_paths.paths, strict=True):
+        p = problem_set(TASK, "condition2").problems[int(name.split("-t")[1].split("-")[0])]
+        assert np.linalg.norm(q[0] - p.start) < 0.6 and np.linalg.norm(q[-1] - p.goal) < 0.6, name

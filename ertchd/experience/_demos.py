@@ -12,7 +12,17 @@ demonstrations of its condition **each mapped to the robot on its own**:
    no generalization to drawn starts and goals;
 3. closed-form IK at every waypoint restricted to the problems' IK family
    (:data:`ertchd.tasks.PROBLEM_FAMILY`) and the exact minimum-jerk branch choice
-   (:func:`ertchd.experience.select_branches`), the same as an ERTC-HD experience;
+   (:func:`ertchd.experience.select_branches`), the same as an ERTC-HD experience; then the
+   **wrist** of the whole path is set as the problems set theirs: the family fixes shoulder
+   and elbow only, and the path with the other wrist, ``(q4 ± π, −q5, q6 ± π)`` at every
+   waypoint, reaches the same poses with exactly the same jerk, so the minimum-jerk choice is
+   a tie between the two.  The one whose first and last waypoints lie nearer to
+   :data:`ertchd.tasks._problems.HOME` (joint-space distance, summed) wins, the rule that picks
+   the problems' start and goal (a twin that leaves the joint limits anywhere is not one).
+   Without it, all 5 kept shelf and 2 of the 7 hook motion-capture paths (seed 0) came out
+   a wrist flip (2.2–4.0 rad) away from every problem's start and goal, and the model's
+   samples with them; with it, 2 shelf paths stay flipped (their J4 spans more than the
+   ±π limits leave for a constant shift of π);
 4. a demonstration is **dropped** (and counted, with its reason) when a waypoint has no IK
    solution at all (``"no_ik"``), none in the family (``"family"``), or its branch choice has
    a maximum jerk above 1.0 (``"jerk"``): the paper's rejection rule for experiences (e.g.
@@ -67,9 +77,10 @@ from ertchd.experience._branch import select_branches
 from ertchd.experience._generate import _candidates
 from ertchd.feature import N_POINTS
 from ertchd.planners import GaussianMixtureRegression
-from ertchd.robot import ik_batch
+from ertchd.robot import JOINT_LIMITS, ik_batch
 from ertchd.tasks import PROBLEM_FAMILY, TaskDef, get_task
 from ertchd.tasks._frame import task_frame
+from ertchd.tasks._problems import HOME
 
 __all__ = [
     "DEMO_GMR_COMPONENTS",
@@ -86,6 +97,30 @@ DEMO_GMR_REG_COVAR = 1e-2
 """Covariance regularization of GMR-RRT-demos' model, rad² (module docstring)."""
 DEMO_MAX_JERK = 1.0
 """A demonstration's joint path is dropped above this maximum jerk (the experiences' rule)."""
+
+
+def _home_wrist(path: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``path`` (N, 6) or its other-wrist twin, whichever has its ends nearer to HOME.
+
+    The twin ``(q4 + s4, -q5, q6 + s6)`` with ``s4, s6 ∈ {+π, −π}`` (constant along the path,
+    so the jerk is unchanged) reaches the same TCP poses; twins leaving the joint limits
+    anywhere are not candidates.
+    """
+    lo, hi = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
+
+    def ends(q: NDArray[np.float64]) -> float:
+        return float(np.linalg.norm(q[0] - HOME) + np.linalg.norm(q[-1] - HOME))
+
+    best, best_cost = path, ends(path)
+    for s4 in (np.pi, -np.pi):
+        for s6 in (np.pi, -np.pi):
+            twin = path.copy()
+            twin[:, 3] += s4
+            twin[:, 4] *= -1.0
+            twin[:, 5] += s6
+            if np.all((twin >= lo) & (twin <= hi)) and ends(twin) < best_cost:
+                best, best_cost = twin, ends(twin)
+    return best
 
 
 class DemoPathsError(ValueError):
@@ -188,7 +223,7 @@ def demo_joint_paths(task: str | TaskDef, channel: str, per_demo: ArrayLike,
         if choice.max_jerk > max_jerk:
             dropped[name] = f"jerk {choice.max_jerk:.3g}"
             continue
-        kept.append(choice.path)
+        kept.append(_home_wrist(choice.path))
         kept_names.append(name)
         jerks.append(choice.max_jerk)
     if not kept:
