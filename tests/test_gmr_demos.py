@@ -67,16 +67,16 @@ def test_the_mixture_lies_along_the_demonstrations(box_paths):
     mean, _ = gmr.predict(phases)
     demo_mean = box_paths.paths.mean(axis=0)
     err = np.abs(mean - demo_mean)
-    # measured 0.19 rad at worst (one joint, one phase), 0.057 rad RMS
-    assert err.max() < 0.25 and np.sqrt(np.mean(err**2)) < 0.08
+    # measured 0.070 rad at worst (one joint, one phase), 0.023 rad RMS
+    assert err.max() < 0.12 and np.sqrt(np.mean(err**2)) < 0.04
     # samples stay near a demonstration at their phase: nearest demonstrated waypoint, median
     rng = np.random.default_rng(0)
     t = rng.integers(101, size=500)
     q = gmr.sample(phases[t], rng)
     nearest = np.linalg.norm(box_paths.paths[:, t] - q[None], axis=2).min(axis=0)
     spread = np.linalg.norm(box_paths.paths[:, t] - demo_mean[t][None], axis=2).max(axis=0)
-    # measured: median 0.27 rad to the nearest demonstration, the demonstrations' own spread 0.47
-    assert np.median(nearest) < 0.35 and np.median(nearest) < 0.75 * np.median(spread)
+    # measured: median 0.15 rad to the nearest demonstration, the demonstrations' own spread 0.47
+    assert np.median(nearest) < 0.25 and np.median(nearest) < 0.5 * np.median(spread)
 
 
 def test_unreachable_and_jerky_demonstrations_are_dropped_and_counted(box_demos):

@@ -43,23 +43,21 @@ over the ±0.30 m start/goal draws and keep any component well conditioned):
     curve), so the evidence is a handful of independent curves.  A component has
     1 + 7 + 28 = 36 free parameters, and with K = 8 EM spends components on single
     demonstrations' stretches.  Chosen by leave-one-demonstration-out log-likelihood (mean per
-    held-out waypoint) on the motion-capture demonstrations, one per target, over
-    K ∈ {2, 3, 5, 8} × reg ∈ {1e-6, 1e-4, 1e-3, 1e-2}: the best cell is K = 5 / 2 / 3 for
-    shelf / box / hooks, and K = 3 is within 0.7 nats of each task's best at its best
-    regularization; K = 8 is below K = 3 in 11 of the 12 (task, regularization) cells.  The held-out
-    demonstration is of a target the model did not see, as a condition-1 problem is.
-``DEMO_GMR_REG_COVAR = 1e-2`` rad² (a 0.1 rad standard-deviation floor per joint)
+    held-out waypoint) on the motion-capture demonstrations, one per target, seed 0, over
+    K ∈ {2, 3, 5, 8} × reg ∈ {1e-6, 1e-4, 1e-3, 1e-2} (``benchmarks/gmr_sources.py`` prints
+    the table): the best cell is K = 3 / 2 / 2 for shelf / box / hooks, K = 3 is within
+    0.7 nats of each task's best, and K = 8 is below K = 3 in all 12 (task, regularization)
+    cells.  The held-out demonstration is of a target the model did not see, as a
+    condition-1 problem is.
+``DEMO_GMR_REG_COVAR = 1e-3`` rad² (a 0.03 rad standard-deviation floor per joint)
     GMR-RRT's 1e-6 leaves a component fitted to a few curves nearly singular (rank one along
     the curve): across the curve its samples stay within milliradians of one demonstration,
     and a held-out demonstration of another target is extremely unlikely (mean log-likelihood
-    per waypoint −1537 on the shelf, −1637 on the hooks at K = 8).  The same cross-validation,
-    summed over the three tasks at K = 3, prefers 1e-2 (+7.9 nats) to 1e-3 (−4.6) and 1e-4
-    (−121); box_place alone prefers 1e-4 (+8.7 against +4.8).  The fraction of the model's
-    samples that are collision-free in the nominal scenes
-    (K = 3, 2000 samples) moves by at most 0.04 between 1e-6 and 1e-2 on any task, near the
-    goal (phase >= 0.8) by at most 0.12 without a trend (box_place 0.60–0.72), so the floor
-    widens the bias region around the demonstrations without sending more samples into
-    obstacles.
+    per waypoint −439 on the shelf, −608 on the hooks at K = 8).  The same cross-validation,
+    summed over the three tasks at K = 3, prefers 1e-3 (+14.3 nats) to 1e-2 (+8.9), 1e-4
+    (+6.8) and 1e-6 (−55.5); box_place alone prefers 1e-4 (+8.7 against +8.1).  0.03 rad is
+    about 2.5 cm at the arm's 0.8 m reach: the model still says "along these
+    demonstrations", with a tube of the size of the demonstrator's own offsets.
 
 Sampling, tree growth and the 1 : 1 ratio are GMR-RRT's (:class:`ertchd.planners.GMRRRT`).
 """
@@ -93,7 +91,7 @@ __all__ = [
 
 DEMO_GMR_COMPONENTS = 3
 """Mixture components of GMR-RRT-demos' model (module docstring: why not GMR-RRT's 8)."""
-DEMO_GMR_REG_COVAR = 1e-2
+DEMO_GMR_REG_COVAR = 1e-3
 """Covariance regularization of GMR-RRT-demos' model, rad² (module docstring)."""
 DEMO_MAX_JERK = 1.0
 """A demonstration's joint path is dropped above this maximum jerk (the experiences' rule)."""
