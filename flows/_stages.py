@@ -72,7 +72,7 @@ def feature(task_name: str, channel: str, demos: FileRef, code: str, scene: str 
 @_stage_task("experiences", task_run_name="experiences[{task_name}/{channel}]")
 def experiences(task_name: str, channel: str, feature_ref: FileRef, n: int, seed: int, code: str,
                 scene: str | None = None) -> FileRef:
-    """ERTC-HD's database of ``n`` human-derived experiences and GMR-RRT's model."""
+    """ERTC-HD's database of ``n`` human-derived experiences, GMR-RRT's and GMR-RRT-demos' models."""
     from ertchd.stages import experiences_stage, task_from_scene_text
 
     final = _stage_dir("experiences", task=task_name, channel=channel, feature=feature_ref.key, n=n,

@@ -10,8 +10,8 @@ Four built-in profiles live in `PROFILES`:
     (ERTC-HD with the DMPs rolled out for each query; beyond the paper) and GMR-RRT-demos
     (GMR-RRT with its mixture fitted to the demonstrations themselves; beyond the paper).
 ``standard``
-    Numbers worth reading on 2 cores in about an hour: the paper's time limits (60 / 20 / 60 s)
-    and all eight planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
+    Numbers worth reading on 2 cores in about an hour and a half: the paper's time limits
+    (60 / 20 / 60 s) and all eight planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
     1 run each, so every cell has at least 5 runs (the report's evidence threshold,
     ``MIN_RUNS`` in `ertchd.bench._paper`).  Budget, 2 workers:
 
@@ -23,13 +23,13 @@ Four built-in profiles live in `PROFILES`:
       ERTC-RRTC and GMR-RRT in most cells (the quick profile's table in README.md).  Per
       problem, the paper's five planners together, failures at the limit: shelf ~ 15 + 55 + 45
       + 58 + 58 = 230 s, box ~ 1 + 1 + 20 + 3 + 5 = 30 s, hook ~ 30 + 58 + 60 + 59 + 59 = 265 s,
-      and ERTC-line and ERTC-HD-query ~ 5 + 40 / 0.1 + 0.1 / 8 + 20 s (issue 22's fresh
-      problems), so ``11 x 275 + 18 x 30 + 12 x 293 = 7080`` planner-seconds, ~59 min on 2
-      workers.
+      ERTC-line and ERTC-HD-query ~ 5 + 40 / 0.1 + 0.1 / 8 + 20 s (issue 22's fresh
+      problems), and GMR-RRT-demos ~ 20 / 15 / 60 s (condition 2, ``benchmarks/gmr_sources.py``),
+      so ``11 x 295 + 18 x 45 + 12 x 353 = 8291`` planner-seconds, ~69 min on 2 workers.
     * before the trials, one process: 2 demonstrations per target and channel
       (42 RGB demonstrations of 2.5-5 s at 60 fps, rendered at ~40 frames/s: ~5 min),
       100 human-derived experiences per database (~2 s each), the ERTC-RRTC database (below,
-      at most ~11 min) and the plan recordings and report (~2 min): ~17 min, ~67 min in all.
+      at most ~11 min) and the plan recordings and report (~2 min): ~17 min, ~86 min in all.
 
     ERTC-RRTC's database is reduced: the paper uses 100 RRT-Connect experiences, but our
     RRT-Connect solves only 3 of 23 simplified shelf draws and 2 of 61 hook draws at 10 s, so

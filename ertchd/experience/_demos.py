@@ -60,6 +60,21 @@ over the ±0.30 m start/goal draws and keep any component well conditioned):
     demonstrations", with a tube of the size of the demonstrator's own offsets.
 
 Sampling, tree growth and the 1 : 1 ratio are GMR-RRT's (:class:`ertchd.planners.GMRRRT`).
+
+Measured (``benchmarks/gmr_sources.py``, commit b70c643, one demonstration per target, seed 0,
+one run per problem; GMR-RRT vs GMR-RRT-demos).  Condition 2 (6 / 8 / 7 nominal problems):
+within 20 000 iterations 3/6 vs 1/6, 0/8 vs 2/8, 1/7 vs 0/7; at the paper's 60 / 20 / 60 s
+(a shared machine, load average 2–5; the hooks' last problems not rerun within the CPU
+budget) 6/6 vs 5/6, 2/8 vs 5/8, 1/6 vs 0/5.  The demonstrations' model puts more of its
+samples in free space (0.95 / 0.92 / 0.80 against 0.72 / 0.61 / 0.56; at phases >= 0.8
+0.98 / 0.58 / 0.47 against 0.83 / 0.26 / 0.41) but stays far from the paper's 98–99 %: the
+mapped demonstrations themselves are collision-free at only 0.68 (box) and 0.03 (hooks) of
+their waypoints at phases >= 0.8 in the nominal scenes (the synthetic person's grasp and wrist
+offsets, a few cm, put the ring into the hook and the object against the box), and the trees
+that fail stop 0.1–0.2 rad (box, hooks) from the goal.  Condition 1: every RGB shelf
+demonstration ends out of the robot's reach (no IK at waypoints 83–90: the RGB depth error),
+so there is no shelf model and GMR-RRT-demos fails there by construction; box 0/5 vs 0/5 and
+hooks 1/5 vs 1/5 within the cap.
 """
 
 from __future__ import annotations
