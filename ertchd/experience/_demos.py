@@ -69,9 +69,11 @@ budget) 6/6 vs 5/6, 2/8 vs 5/8, 1/6 vs 0/5.  The demonstrations' model puts more
 samples in free space (0.95 / 0.92 / 0.80 against 0.72 / 0.61 / 0.56; at phases >= 0.8
 0.98 / 0.58 / 0.47 against 0.83 / 0.26 / 0.41) but stays far from the paper's 98–99 %: the
 mapped demonstrations themselves are collision-free at only 0.68 (box) and 0.03 (hooks) of
-their waypoints at phases >= 0.8 in the nominal scenes (the synthetic person's grasp and wrist
-offsets, a few cm, put the ring into the hook and the object against the box), and the trees
-that fail stop 0.1–0.2 rad (box, hooks) from the goal.  Condition 1: every RGB shelf
+their waypoints at phases >= 0.8 in the nominal scenes: in its own scene the held object
+touches the scene over a demonstration's last 3–8 (box) and 22–34 (hooks) waypoints (three
+demonstrations each checked; the person's grasp and wrist offsets of a few cm are carried
+into the robot's path by the fixed mapping), and the trees that fail stop 0.15–0.25 rad
+(box) and 0.08–0.14 rad (hooks) from the goal.  Condition 1: every RGB shelf
 demonstration ends out of the robot's reach (no IK at waypoints 83–90: the RGB depth error),
 so there is no shelf model and GMR-RRT-demos fails there by construction; box 0/5 vs 0/5 and
 hooks 1/5 vs 1/5 within the cap.
