@@ -102,12 +102,19 @@ def test_pipeline_writes_every_output(smoke_runs):
     report = (run / "report" / "report.md").read_text()
     assert report.startswith("#")
     # the report's Run list names the trial count once (the flow's meta key is the report's own)
-    assert [line for line in report.splitlines() if "trials**:" in line] == ["- **trials**: 10"], report
+    from ertchd.bench import BENCHMARK_PLANNERS
+
+    n = 2 * len(BENCHMARK_PLANNERS)  # 8 planners (the tiny profile's) × 2 conditions × 1 problem × 1 repeat
+    assert [line for line in report.splitlines() if "trials**:" in line] == [f"- **trials**: {n}"], report
     assert (run / "report" / "fig8.png").stat().st_size > 10_000
     trials = pl.read_parquet(run / "report" / "trials.parquet")
-    # 5 planners × 2 conditions × 1 problem × 1 repeat, every one with a status
-    assert trials.height == 10 and trials["status"].is_in(["EXACT", "TIMEOUT"]).all()
-    assert set(trials["planner"]) == {"ERTC-HD", "ERTC-RRTC", "GMR-RRT", "RRT-Connect", "OMPL-RRTConnect"}
+    # every trial with a status
+    assert trials.height == n and trials["status"].is_in(["EXACT", "TIMEOUT"]).all()
+    assert set(trials["planner"]) == set(BENCHMARK_PLANNERS)
+    # GMR-RRT-demos' model reached its trials: they ran a search (no "no model" error)
+    demos = trials.filter(pl.col("planner") == "GMR-RRT-demos")
+    assert demos.height == 2 and (demos["state_checks"] > 0).all()
+    assert (run / "experiences" / "box_place-mocap" / "gmr_demos.npz").exists()
     # a solved trial's path passed the independent re-check
     assert trials.filter(pl.col("solved"))["path_valid"].all()
     for sub in ("demonstrations/box_place-rgb", "feature/box_place-mocap", "experiences/box_place-rgb",
