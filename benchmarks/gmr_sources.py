@@ -32,8 +32,9 @@ the path passes the independent dense re-check (``PathAuditor``), as ``TrialExec
    over K x regularization on the mocap demonstrations: the table behind
    ``ertchd.experience._demos``' choice of K = 3 and 1e-2.
 
-Prints the load average before and after each phase.  Measured figures: in the docstring of
-``ertchd.experience._demos`` and the report to the lead (issue 26).
+Prints the load average before and after each phase.  Measured figures (commit b70c643, cap
+20 000, budget 900 CPU s, load average 2–5): ``benchmarks/results/gmr_sources.{log,json}``,
+summarized in the docstring of ``ertchd.experience._demos``.
 """
 
 from __future__ import annotations
