@@ -213,3 +213,28 @@ def test_failed_pybullet_connect_is_a_clear_error(monkeypatch):
     monkeypatch.setattr(_pb.pb, "connect", lambda *a, **k: -1)
     with pytest.raises(RuntimeError, match="could not create a physics client"):
         World(get_task("box_place").scene)
+
+
+def test_a_world_that_fails_to_build_never_disconnects_another_worlds_client():
+    """A half-built World (its scene intersects the robot's base) is collected later; its
+    ``__del__`` must not disconnect the client PyBullet gave the same id to meanwhile (seen as
+    "Not connected to physics server" in a benchmark trial after problem draws were redrawn)."""
+    import gc
+
+    from ertchd.world import BaseIntersectionError, SceneSpec, Shape, World
+    from ertchd.world._pb import pb
+
+    ok = SceneSpec("free", "box_place", (Shape("far", "box", (0.1, 0.1, 0.1), (1.5, 1.5, 0.05)),))
+    bad = SceneSpec("base", "box_place", (Shape("block", "box", (0.4, 0.4, 0.4), (0.0, 0.0, 0.1)),))
+    try:
+        World(bad, fast=False)
+    except BaseIntersectionError as exc:
+        half = next(f.f_locals["self"] for f, _ in __import__("traceback").walk_tb(exc.__traceback__)
+                    if isinstance(f.f_locals.get("self"), World))
+    else:  # pragma: no cover - the scene must intersect the base
+        raise AssertionError("the block at the base was accepted")
+    with World(ok, fast=False) as other:  # typically gets the freed client id
+        half.__del__()
+        gc.collect()
+        assert pb.isConnected(other.client)
+        assert other.is_valid(np.zeros(6)) in (True, False)  # a PyBullet call on its client works

@@ -125,6 +125,9 @@ class World:
             self._build()
         except Exception:
             pb.disconnect(self._client)
+            # The half-built object is still collected later, and its __del__ must not
+            # disconnect the client that PyBullet gives this id to next (another World's).
+            self._client = None
             raise
         self._radii = self.sweep_radii()
         self._F: np.ndarray | None = None
