@@ -472,9 +472,7 @@ def test_a_cell_without_successes_has_no_time_beside_the_papers():
     (succ,) = [ln for ln in paper.splitlines() if ln.startswith("| ERTC-HD success, box_place")]
     assert "| 99 % | 0 % | 6 |" in succ
     # the claims judge success and time each on its own; a time needs successes
-    t = rows_frame(rows)
-    s = summary(t)
-    d = where_we_differ(s, time_reduction(s), significance(t))
+    d = _claims(rows)
     assert _about(d["differs"], "ERTC-HD condition 1, box_place: success 0 % (n = 6); paper 99 %")
     (hidden,) = _about(d["not shown"], "ERTC-HD condition 1, box_place: mean time over successes")
     assert "ERTC-HD: 0 of 6 runs succeeded, < 5" in hidden
@@ -494,9 +492,7 @@ def test_slow_downs_read_as_times_slower():
     md = _md(rows)
     (row,) = [ln for ln in md.splitlines() if ln.startswith("| time reduction vs ERTC-RRTC, shelf_pick")]
     assert "| 76 % | 3.0× slower |" in row
-    t = rows_frame(rows)
-    s = summary(t)
-    d = where_we_differ(s, time_reduction(s), significance(t))
+    d = _claims(rows)
     assert _about(d["differs"], "ERTC-HD vs ERTC-RRTC, shelf_pick, condition 1: 3.0× slower")
     assert "-200 %" not in md and not re.search(r"-\d+ %", md)
 

@@ -43,6 +43,13 @@ def _verdict(me: dict[str, Any], base: dict[str, Any], test: dict[str, Any] | No
     return "no significant difference", f"made no significant difference ({p})"
 
 
+def _runs(r: dict[str, Any]) -> str:
+    """``"k/n (rate, t mean over successes)"`` of a summary row."""
+    t = r["mean_time_success"]
+    return (f"{r['n_success']}/{r['n']} ({pct(r['success_rate'])}"
+            + (f", {sec(t)} mean over successes)" if t is not None else ")"))
+
+
 def prior_verdicts(summary_df: pl.DataFrame, significance_df: pl.DataFrame,
                    ours: str = "ERTC-HD") -> list[dict[str, Any]]:
     """One verdict per task x condition on whether ``ours``' learned prior helped.
@@ -80,13 +87,7 @@ def prior_verdicts(summary_df: pl.DataFrame, significance_df: pl.DataFrame,
             test = lookup(significance_df, task=task, condition=cond, baseline=base) \
                 if significance_df.height else None
             verdict, phrase = _verdict(me, other, test)
-
-            def runs(r: dict[str, Any]) -> str:
-                t = r["mean_time_success"]
-                return (f"{r['n_success']}/{r['n']} ({pct(r['success_rate'])}"
-                        + (f", {sec(t)} mean over successes)" if t is not None else ")"))
-
             out.append({"task": task, "condition": cond, "verdict": verdict,
                         "sentence": f"{where}: the human prior {phrase}; {ours} solved "
-                                    f"{runs(me)}, {base} {runs(other)}."})
+                                    f"{_runs(me)}, {base} {_runs(other)}."})
     return out

@@ -147,8 +147,8 @@ def write_report(
     red = time_reduction(summ, ours=ours)
     sig = significance(table, ours=ours)
     # the extensions against the same ablation (the report's "Did the human prior help?")
+    planners = set(table["planner"].unique().to_list()) if table.height else set()
     for other, base in ABLATION_OF.items():
-        planners = set(table["planner"].unique().to_list()) if table.height else set()
         if other != ours and {other, base} <= planners:
             sig = pl.concat([sig, significance(table, ours=other, baseline=base)])
     paths: dict[str, Path | list[Path]] = {}
