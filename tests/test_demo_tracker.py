@@ -202,3 +202,43 @@ def test_tracking_error_exact_and_wrapping(trial):
     assert err["y"] == pytest.approx(0.1) and err["x"] < 1e-12
     with pytest.raises(ValueError, match="no ground truth"):
         tracking_error(tracked.with_columns(pl.lit("other").alias("demo_id")), truth)
+
+
+def _hide_part_of(frame, cam, joints, name, share=0.35):
+    """Paint shirt over the right ``share`` of a marker's disc, as a limb in front would."""
+    (u, v), r = marker_pixels(cam, joints)[name]
+    out = frame.copy()
+    x0 = int(round(u + r * (1.0 - 2.0 * share)))
+    out[int(v - 3 * r) : int(v + 3 * r) + 1, x0 : int(u + 3 * r) + 1] = (118, 104, 96)
+    return out
+
+
+def test_a_partly_hidden_marker_is_cut_and_keeps_its_forearm_length(trial):
+    """A disc cut by an edge in front of it loses area (so its depth from size is too far) but
+    not its enclosing circle: the tracker flags it and puts it back at the forearm's length."""
+    from ertchd.demo import TrackerSettings
+
+    ks = np.linspace(20, len(trial.t) - 20, 12).astype(int)
+    poses = [_joints(trial, k) for k in ks]
+    frames = [render_frame(CAM, j) for j in poses]
+    hidden = {3, 7, 8}
+    frames = [_hide_part_of(f, CAM, j, "wrist") if i in hidden else f
+              for i, (f, j) in enumerate(zip(frames, poses, strict=True))]
+
+    whole, cut = detect_markers(frames[2])["wrist"], detect_markers(frames[3])["wrist"]
+    ideal_whole, ideal_cut = marker_pixels(CAM, poses[2])["wrist"], marker_pixels(CAM, poses[3])["wrist"]
+    assert cut.radius / ideal_cut[1] < 0.92 * whole.radius / ideal_whole[1]  # area lost
+    np.testing.assert_allclose(cut.outer_radius / ideal_cut[1],
+                               whole.outer_radius / ideal_whole[1], rtol=0.05)  # circle kept
+
+    truth = np.array([j["wrist"] for j in poses])
+    errors = {}
+    for on in (True, False):
+        res = track_frames(frames, CAM, fps=1.0, settings=TrackerSettings(segment_depth=on))
+        assert res.cut["wrist"] == len(hidden) and res.cut["elbow"] == 0
+        errors[on] = np.linalg.norm(demo_arrays(res.tracks, "demo").wrist - truth, axis=1)
+    rows = sorted(hidden)
+    assert np.all(errors[False][rows] > 0.15)  # depth from size alone: decimetres too far
+    assert np.all(errors[True][rows] < 0.5 * errors[False][rows])
+    others = [i for i in range(len(frames)) if i not in hidden]
+    np.testing.assert_allclose(errors[True][others], errors[False][others], atol=1e-12)

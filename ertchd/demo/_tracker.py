@@ -83,6 +83,21 @@ class TrackerSettings:
     min_valid_fraction : float
         :func:`track_video` refuses a demonstration in which fewer frames have a plausible
         elbow and wrist (the two joints the feature needs).
+    cut_tolerance : float
+        A detection is *cut* (partly hidden by something in front of it, e.g. the forearm
+        over the wrist marker as the hand reaches away from the camera) when its outer radius
+        over its photometric radius exceeds that marker's median ratio in the demonstration
+        by more than this fraction.  On the rendered demonstrations unhidden markers stay within
+        5 % of their median (1st–99th percentile, every marker and task); the shelf's wrist
+        marker, half hidden by the forearm for the last 15–22 % of each reach, reads up to 19 %
+        above it, its photometric radius up to 30 % too small, i.e. its depth up to ~0.9 m too
+        far at 3 m.
+    segment_depth : bool
+        Give a cut marker the depth at which it keeps its segment's length (the upper arm for
+        the elbow, the forearm for the wrist) from an uncut proximal neighbour, as model-based
+        skeleton trackers constrain bone lengths; the length is the segment's median over the
+        demonstration's frames in which neither end is cut.  Off, a cut marker keeps its depth
+        from size.
     """
 
     s_min: int = 110
@@ -96,6 +111,8 @@ class TrackerSettings:
     max_speed: float = 30.0
     neighbour_window: float = 0.25
     min_valid_fraction: float = 0.5
+    cut_tolerance: float = 0.06
+    segment_depth: bool = True
 
 
 @dataclass(frozen=True)
@@ -108,11 +125,15 @@ class Detection:
     u, v : float
         Sub-pixel blob centre (px).
     radius : float
-        Apparent radius (px): minor semi-axis of the blob from its second moments.
+        Apparent radius (px), by the settings' estimator (see :attr:`TrackerSettings.radius`).
     area : int
         Blob size (px).
     confidence : float
         0..1 from blob shape (minor/major axis ratio) and size.
+    outer_radius : float
+        Radius of the smallest circle around the blob (px); NaN when not measured.  Against
+        `radius` it tells a disc that something in front of it cuts (see
+        :attr:`TrackerSettings.cut_tolerance`).
     """
 
     joint: str
@@ -121,6 +142,7 @@ class Detection:
     radius: float
     area: int
     confidence: float
+    outer_radius: float = float("nan")
 
 
 _RING = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
@@ -129,7 +151,12 @@ _RING = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 def _blob(
     hsv: np.ndarray, mask: np.ndarray, spec: MarkerSpec, settings: TrackerSettings
 ) -> tuple[float, ...] | None:
-    """Centre (u, v), radius, major radius and area of the largest blob of ``mask``."""
+    """Centre (u, v), radius, major radius, area and outer radius of the largest blob of ``mask``.
+
+    The outer radius is that of the smallest circle around the blob's pixels (+0.5 px for the
+    pixels' own extent): an edge that hides part of the disc shrinks the area, and so the
+    photometric radius, but hardly the enclosing circle while less than half is hidden.
+    """
     bx, by, bw, bh = cv2.boundingRect(mask)  # labelling only the occupied box is much faster
     if bw == 0 or bh == 0:
         return None
@@ -160,8 +187,9 @@ def _blob(
     lam = np.linalg.eigvalsh(np.cov(np.stack([xs - u, ys - v]), bias=True))
     r_minor = 2.0 * np.sqrt(max(lam[0], 1e-6))
     r_major = 2.0 * np.sqrt(max(lam[1], 1e-6))
+    r_outer = float(cv2.minEnclosingCircle(np.column_stack([xs, ys]).astype(np.float32))[1]) + 0.5
     if settings.radius == "minor_axis":
-        return u, v, r_minor, r_major, area
+        return u, v, r_minor, r_major, area, r_outer
     # "soft": coverage-weighted area. Each pixel near the blob counts as the fraction of the
     # marker it shows, from its brightness between the local background (the dark backing
     # pad) and the marker's own; blur and defocus only redistribute that coverage.
@@ -178,7 +206,7 @@ def _blob(
         return None
     gy, gx = np.mgrid[y0:y1, x0:x1]
     u, v = float((cov * gx).sum() / total), float((cov * gy).sum() / total)
-    return u, v, float(np.sqrt(total / np.pi)), r_major, area
+    return u, v, float(np.sqrt(total / np.pi)), r_major, area, r_outer
 
 
 def detect_markers(
@@ -208,11 +236,12 @@ def detect_markers(
         if blob is None:
             out[m.joint] = None
             continue
-        u, v, r, r_major, area = blob
+        u, v, r, r_major, area, r_outer = blob
         aspect = min(r / max(r_major, 1e-9), 1.0)
         conf = np.sqrt(aspect) * (1.0 - np.exp(-area / (3.0 * settings.min_area)))
         out[m.joint] = Detection(
-            m.joint, float(u), float(v), float(r), int(area), float(np.clip(conf, 0.0, 1.0))
+            m.joint, float(u), float(v), float(r), int(area), float(np.clip(conf, 0.0, 1.0)),
+            float(r_outer),
         )
     return out
 
@@ -242,6 +271,8 @@ class TrackResult:
         they are gaps and included in ``gaps``.
     n_missing : int
         Frame numbers missing from a PNG sequence (gaps, not counted in ``n_unreadable``).
+    cut : dict[str, int]
+        Detections per joint found partly hidden (:attr:`TrackerSettings.cut_tolerance`).
     """
 
     tracks: pl.DataFrame
@@ -253,6 +284,7 @@ class TrackResult:
     joints: tuple[str, ...] = field(default=tuple(m.joint for m in MARKERS))
     rejected: dict[str, int] = field(default_factory=dict)
     n_missing: int = 0
+    cut: dict[str, int] = field(default_factory=dict)
 
     @property
     def n_valid(self) -> int:
@@ -316,6 +348,58 @@ def _implausible(
     return bad
 
 
+def _cut(radii: np.ndarray, outer: np.ndarray, settings: TrackerSettings) -> np.ndarray:
+    """Mask (N, M) of detections whose disc is partly hidden: outer / photometric radius more
+    than ``cut_tolerance`` above the marker's median ratio over the frames."""
+    ratio = outer / radii
+    cut = np.zeros(radii.shape, bool)
+    for k in range(radii.shape[1]):
+        ok = np.isfinite(ratio[:, k])
+        if ok.sum() >= 3:
+            cut[ok, k] = ratio[ok, k] > np.median(ratio[ok, k]) * (1.0 + settings.cut_tolerance)
+    return cut
+
+
+def _depth_from_segments(
+    pos: np.ndarray, centres: np.ndarray, cut: np.ndarray, camera: Camera,
+    names: tuple[str, ...], settings: TrackerSettings,
+) -> None:
+    """Re-place cut distal markers on their pixel ray at the depth that keeps the segment's length.
+
+    For segment (a, b) of :data:`ARM_SEGMENTS` and a frame where b is cut and a is found and
+    not cut: the point ``C + Z·D`` of b's ray (camera centre C, D the ray at unit depth) with
+    ``|C + Z·D − a| = L`` solves ``(D·D) Z² − 2 D·(a − C) Z + |a − C|² − L² = 0``; of the two
+    roots the one nearer b's depth from size is taken (the size tells front from back, not the
+    distance), and when the ray passes farther than L from a, its closest approach.  L is the
+    segment's median length over the frames where both ends are found and neither is cut.
+    ``pos`` is changed in place.
+    """
+    c = camera.position
+    found = np.all(np.isfinite(pos), axis=2)
+    for a, b in ARM_SEGMENTS:
+        if a not in names or b not in names:
+            continue
+        ia, ib = names.index(a), names.index(b)
+        clean = found[:, ia] & found[:, ib] & ~cut[:, ia] & ~cut[:, ib]
+        fix = np.flatnonzero(found[:, ia] & found[:, ib] & ~cut[:, ia] & cut[:, ib])
+        if clean.sum() < 3 or fix.size == 0:
+            continue
+        length = float(np.median(np.linalg.norm(pos[clean, ib] - pos[clean, ia], axis=1)))
+        d = camera.backproject(centres[fix, ib], np.ones(fix.size)) - c  # (F, 3), ray at Z = 1
+        ac = pos[fix, ia] - c
+        qa = np.einsum("ij,ij->i", d, d)
+        qb = np.einsum("ij,ij->i", d, ac)
+        qc = np.einsum("ij,ij->i", ac, ac) - length**2
+        disc = qb**2 - qa * qc
+        root = np.sqrt(np.maximum(disc, 0.0))
+        z_size = camera.to_camera(pos[fix, ib])[:, 2]
+        near, far = (qb - root) / qa, (qb + root) / qa
+        z = np.where(np.abs(near - z_size) < np.abs(far - z_size), near, far)
+        lo, hi = settings.depth_range
+        z = np.where((z >= lo) & (z <= hi), z, z_size)
+        pos[fix, ib] = c + z[:, None] * d
+
+
 def track_frames(
     frames: Iterable[np.ndarray | None],
     camera: Camera,
@@ -351,12 +435,13 @@ def track_frames(
     fps = camera.fps if fps is None else check_frame_rate(fps, "track_frames", "fps")
     f = camera.focal
     names = tuple(m.joint for m in markers)
-    cents, rads, pos, conf = [], [], [], []
+    cents, rads, outer, pos, conf = [], [], [], [], []
     n_bad = 0
     expect = (camera.height, camera.width)
     for frame in frames:
         c = np.full((len(names), 2), np.nan)
         r = np.full(len(names), np.nan)
+        ro = np.full(len(names), np.nan)
         p = np.full((len(names), 3), np.nan)
         q = np.zeros(len(names), np.float32)
         if frame is None or frame.shape[:2] != expect:
@@ -374,10 +459,12 @@ def track_frames(
                     continue
                 c[k] = (d.u, d.v)
                 r[k] = d.radius
+                ro[k] = d.outer_radius
                 p[k] = camera.backproject(np.array([d.u, d.v]), z)
                 q[k] = d.confidence
         cents.append(c)
         rads.append(r)
+        outer.append(ro)
         pos.append(p)
         conf.append(q)
     n = len(pos)
@@ -387,6 +474,9 @@ def track_frames(
     conf_a = np.stack(conf)
     cents_a, rads_a = np.stack(cents), np.stack(rads)
     t = t0 + np.arange(n) / fps
+    cut = _cut(rads_a, np.stack(outer), settings)
+    if settings.segment_depth:
+        _depth_from_segments(pos_a, cents_a, cut, camera, names, settings)
     refused = _implausible(pos_a, conf_a, t, names, settings)
     pos_a[refused], conf_a[refused], cents_a[refused], rads_a[refused] = np.nan, 0.0, np.nan, np.nan
     joints = {name: pos_a[:, k] for k, name in enumerate(names)}
@@ -394,7 +484,8 @@ def track_frames(
     tracks = tracks_from_arrays(demo_id, task, target, "rgb", t, joints, confs)
     gaps = {name: int((~np.all(np.isfinite(pos_a[:, k]), axis=1)).sum()) for k, name in enumerate(names)}
     rejected = {name: int(refused[:, k].sum()) for k, name in enumerate(names)}
-    return TrackResult(tracks, n, n_bad, gaps, cents_a, rads_a, names, rejected)
+    return TrackResult(tracks, n, n_bad, gaps, cents_a, rads_a, names, rejected,
+                       cut={name: int(cut[:, k].sum()) for k, name in enumerate(names)})
 
 
 def track_video(
