@@ -17,8 +17,10 @@ from ertchd.experience import (
     DEMO_GMR_COMPONENTS,
     DEMO_GMR_REG_COVAR,
     DemoPathsError,
+    ExperienceDatabase,
     demo_joint_paths,
     fit_demo_gmr,
+    gmr_provenance,
     load_gmr,
     save_gmr,
 )
@@ -111,8 +113,37 @@ def test_experiences_stage_writes_the_demo_model_beside_the_papers(box_demos, tm
     demo_model, paper_model = load_gmr(tmp_path / "e" / "gmr_demos.npz"), load_gmr(tmp_path / "e" / "gmr.npz")
     assert demo_model.n_components == DEMO_GMR_COMPONENTS and paper_model.n_components == 8
     # the demonstrations' model, not the experiences' (same file format)
-    want = fit_demo_gmr(demo_joint_paths(TASK, "mocap", box_demos["feature"].per_demo))
+    demo_paths = demo_joint_paths(TASK, "mocap", box_demos["feature"].per_demo)
+    want = fit_demo_gmr(demo_paths)
     assert np.allclose(demo_model.means_, want.means_)
+    # each model records what it was fitted from: task, channel, source, how many, which
+    assert demo_model.fitted_from == gmr_provenance(TASK, "mocap", "demonstrations", demo_paths.paths)
+    assert demo_model.fitted_from["n_paths"] == 8
+    db = ExperienceDatabase.load(tmp_path / "e" / "database.parquet")
+    assert paper_model.fitted_from == gmr_provenance(TASK, "mocap", "experiences", db.paths)
+    assert paper_model.fitted_from["n_paths"] == 5
+    assert demo_model.fitted_from["paths_sha256"] != paper_model.fitted_from["paths_sha256"]
+
+
+def test_a_model_fitted_from_other_data_is_refused(box_paths, tmp_path):
+    """GMR-RRT-demos given the experiences' model, or condition 2 given the RGB model: refused."""
+    from ertchd.bench import PlanQueryError, plan_query
+    from ertchd.tasks import problem_set
+
+    f = tmp_path / "gmr_demos.npz"
+    save_gmr(fit_demo_gmr(box_paths), f,
+             fitted_from=gmr_provenance(TASK, "rgb", "demonstrations", box_paths.paths))
+    assert load_gmr(f, task=TASK, source="demonstrations", channel="rgb").fitted
+    with pytest.raises(ValueError, match=r"fitted to the demonstrations, not the experiences: "
+                                         r"GMR-RRT takes gmr\.npz"):
+        load_gmr(f, source="experiences")
+    ex = TrialExecutor(TrialContext(gmr_demo_models={f"{TASK}/mocap": str(f)}))
+    with pytest.raises(ValueError, match="fitted to rgb data, not mocap: condition 1 takes the rgb"):
+        ex.planner("GMR-RRT-demos", TASK, "condition2")
+    p = problem_set(TASK, "condition2").problems[3]
+    with pytest.raises(PlanQueryError, match="fitted to the demonstrations, not the experiences"):
+        plan_query(TASK, p.start, p.goal, out=tmp_path / "q", gmr=f, target=3, planner="GMR-RRT",
+                   max_iterations=50, seed=0)
 
 
 def test_executor_builds_gmr_rrt_demos_from_its_conditions_model(box_paths, tmp_path):

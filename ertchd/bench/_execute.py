@@ -187,7 +187,9 @@ class TrialExecutor:
         if name == "GMR-RRT":
             key = f"{task}/{CHANNEL_OF_CONDITION[condition]}"
             path = self.context.gmr_models.get(key)
-            gmr = self._memo(("gmr", key), lambda: load_gmr(path, task=task) if path else fit_gmr(
+            gmr = self._memo(("gmr", key), lambda: load_gmr(
+                path, task=task, source="experiences", channel=CHANNEL_OF_CONDITION[condition]
+            ) if path else fit_gmr(
                 self._human(task, condition), self.context.gmr_components))
             return GMRRRT(gmr, name=name)
         if name == "GMR-RRT-demos":
@@ -198,7 +200,9 @@ class TrialExecutor:
                 raise KeyError(f"no GMR-RRT-demos model for {key}: the experiences stage writes "
                                "gmr_demos.npz unless every demonstration was dropped (its "
                                "generation.json says why)") from None
-            return GMRRRT(self._memo(("gmr-demos", key), lambda: load_gmr(path, task=task)), name=name)
+            return GMRRRT(self._memo(("gmr-demos", key), lambda: load_gmr(
+                path, task=task, source="demonstrations", channel=CHANNEL_OF_CONDITION[condition])),
+                name=name)
         if name == "RRT-Connect":
             return RRTConnect(name=name)
         if name.startswith("OMPL-"):

@@ -67,10 +67,12 @@ from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
 DATABASE_SOURCE = {"ERTC-HD": "human", "ERTC-HD-query": "human", "ERTC-RRTC": "rrtc"}
+"""Experience source each database-driven planner needs (``ExperienceDatabase.sources``)."""
 #: The planners that take ``--gmr`` and the model file each expects (both in the same format):
 #: GMR-RRT's is fitted to the experiences (the paper), GMR-RRT-demos' to the demonstrations.
 GMR_MODEL_FILE = {"GMR-RRT": "gmr.npz", "GMR-RRT-demos": "gmr_demos.npz"}
-"""Experience source each database-driven planner needs (``ExperienceDatabase.sources``)."""
+#: What each one's model must be fitted from (``ertchd.experience.gmr_provenance``'s source).
+GMR_MODEL_SOURCE = {"GMR-RRT": "experiences", "GMR-RRT-demos": "demonstrations"}
 
 
 class PlanQueryError(ValueError):
@@ -321,10 +323,11 @@ def _make_planner(name: str, database: Any, gmr: Any, tdef: Any,
         if not p.is_file():
             raise PlanQueryError(f"GMR model {p} does not exist; give {file} from `ertchd experiences`")
         try:
-            model = load_gmr(p, task=task)
+            model = load_gmr(p, task=task, source=GMR_MODEL_SOURCE[name])
         except ValueError as exc:
             raise PlanQueryError(str(exc)) from None
-        return GMRRRT(model, name=name), {"path": str(p), "sha256": file_digest(p), "kind": "gmr"}
+        return GMRRRT(model, name=name), {"path": str(p), "sha256": file_digest(p), "kind": "gmr",
+                                          "fitted_from": model.fitted_from}
     if name == "RRT-Connect":
         return RRTConnect(name=name), None
 

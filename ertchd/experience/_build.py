@@ -19,13 +19,17 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ertchd._io import atomic_path
 from ertchd._seeds import stream_seed
@@ -259,8 +263,33 @@ def fit_gmr(db: ExperienceDatabase, n_components: int = 8, seed: int = 0):
     return GaussianMixtureRegression(n_components=n_components, seed=seed).fit(db.paths)
 
 
+def gmr_provenance(task: str, channel: str, source: str, paths: ArrayLike) -> dict[str, Any]:
+    """What a GMR model was fitted from, as :func:`save_gmr` records it.
+
+    Parameters
+    ----------
+    task, channel : str
+        The task, and the demonstrations' channel (``"rgb"``: condition 1, ``"mocap"``: 2).
+    source : str
+        ``"experiences"`` (GMR-RRT, the paper's: the database's rollouts) or
+        ``"demonstrations"`` (GMR-RRT-demos: each demonstration mapped to the robot).
+    paths : array_like, shape (m, N, dof)
+        The joint paths the mixture was fitted to.
+
+    Returns
+    -------
+    dict
+        ``task``, ``channel``, ``source``, ``n_paths`` and ``paths_sha256`` (of the float64
+        array's shape and bytes: the same paths give the same digest on any machine).
+    """
+    arr = np.ascontiguousarray(paths, dtype=np.float64)
+    digest = hashlib.sha256(repr(arr.shape).encode() + arr.tobytes()).hexdigest()
+    return {"task": str(task), "channel": str(channel), "source": str(source),
+            "n_paths": int(arr.shape[0]), "paths_sha256": digest}
+
+
 def save_gmr(gmr: GaussianMixtureRegression, path: str | os.PathLike[str], *,
-             task: str | None = None) -> None:
+             task: str | None = None, fitted_from: dict[str, Any] | None = None) -> None:
     """Write a fitted GMR's mixture to an ``.npz`` file atomically.
 
     Parameters
@@ -270,11 +299,18 @@ def save_gmr(gmr: GaussianMixtureRegression, path: str | os.PathLike[str], *,
     path : path
     task : str, optional
         The task whose experiences it was fitted to, recorded so that :func:`load_gmr` can
-        refuse the model for another task's query.
+        refuse the model for another task's query (default: ``fitted_from["task"]``).
+    fitted_from : dict, optional
+        :func:`gmr_provenance`: kept as JSON text and given back by :func:`load_gmr` as
+        ``gmr.fitted_from``.
     """
     if not gmr.fitted:
         raise ValueError("the GMR is not fitted")
-    extra = {} if task is None else {"task": np.array(str(task))}
+    if task is None and fitted_from is not None:
+        task = fitted_from.get("task")
+    extra: dict[str, np.ndarray] = {} if task is None else {"task": np.array(str(task))}
+    if fitted_from is not None:
+        extra["fitted_from"] = np.array(json.dumps(fitted_from, sort_keys=True))
     with atomic_path(path, keep_suffix=True) as tmp:
         np.savez(tmp, weights=gmr.weights_, means=gmr.means_, covariances=gmr.covariances_,
                  n_components=gmr.n_components, seed=gmr.seed, **extra)
@@ -303,7 +339,8 @@ def _check_mixture(weights: np.ndarray, means: np.ndarray, covariances: np.ndarr
     return None
 
 
-def load_gmr(path: str | os.PathLike[str], task: str | None = None) -> GaussianMixtureRegression:
+def load_gmr(path: str | os.PathLike[str], task: str | None = None, *, source: str | None = None,
+             channel: str | None = None) -> GaussianMixtureRegression:
     """A :class:`~ertchd.planners.GaussianMixtureRegression` from :func:`save_gmr`'s file, checked.
 
     Parameters
@@ -312,6 +349,15 @@ def load_gmr(path: str | os.PathLike[str], task: str | None = None) -> GaussianM
     task : str, optional
         The task the model is for: a model that records another task is refused (files
         written before the task was recorded load with the task unknown).
+    source, channel : str, optional
+        What the model must have been fitted from (:func:`gmr_provenance`): ``"experiences"``
+        for GMR-RRT, ``"demonstrations"`` for GMR-RRT-demos; ``"rgb"`` or ``"mocap"``.  A
+        model that records another is refused; one that records none loads.
+
+    Returns
+    -------
+    GaussianMixtureRegression
+        With ``fitted_from`` as recorded (None for a file that records nothing).
 
     Raises
     ------
@@ -325,6 +371,9 @@ def load_gmr(path: str | os.PathLike[str], task: str | None = None) -> GaussianM
             gmr = GaussianMixtureRegression(n_components=int(z["n_components"]), seed=int(z["seed"]))
             weights, means, covs = (np.asarray(z[k]) for k in ("weights", "means", "covariances"))
             recorded = str(z["task"]) if "task" in z.files else None
+            fitted_from = json.loads(str(z["fitted_from"])) if "fitted_from" in z.files else None
+        if fitted_from is not None and not isinstance(fitted_from, dict):
+            raise ValueError("its fitted_from record is not a JSON object")
     except (OSError, KeyError, ValueError, TypeError, EOFError) as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise ValueError(f"{path} is not a GMR model written by save_gmr: {reason}") from exc
@@ -337,5 +386,13 @@ def load_gmr(path: str | os.PathLike[str], task: str | None = None) -> GaussianM
     if task is not None and recorded is not None and recorded != task:
         raise ValueError(f"{path} is the GMR model of {recorded}, not {task}; give the gmr.npz "
                          f"built for {task}")
+    recorded_from = fitted_from or {}
+    if source is not None and recorded_from.get("source") not in (None, source):
+        raise ValueError(f"{path} was fitted to the {recorded_from['source']}, not the {source}: "
+                         "GMR-RRT takes gmr.npz, GMR-RRT-demos gmr_demos.npz")
+    if channel is not None and recorded_from.get("channel") not in (None, channel):
+        raise ValueError(f"{path} was fitted to {recorded_from['channel']} data, not {channel}: "
+                         "condition 1 takes the rgb model, condition 2 the mocap one")
     gmr.weights_, gmr.means_, gmr.covariances_ = (a.astype(float) for a in (weights, means, covs))
+    gmr.fitted_from = fitted_from or ({"task": recorded} if recorded is not None else None)
     return gmr

@@ -118,6 +118,9 @@ class GaussianMixtureRegression:
         Mean log-likelihood per sample at the end of EM.
     n_iter_ : int
     converged_ : bool
+    fitted_from : dict or None
+        What the mixture was fitted from, when the caller says (``ertchd.experience`` records
+        task, channel, source, number and digest of the paths with the saved model).
 
     Notes
     -----
@@ -155,6 +158,7 @@ class GaussianMixtureRegression:
         self.log_likelihood_ = -math.inf
         self.n_iter_ = 0
         self.converged_ = False
+        self.fitted_from: dict[str, Any] | None = None
 
     def __repr__(self) -> str:
         return f"GaussianMixtureRegression(n_components={self.n_components}, fitted={self.fitted})"
