@@ -4,8 +4,10 @@ Every output is written to a hidden temporary sibling and moved into place with
 ``os.replace``, so a reader sees the old file or the new one, never half of one, and a writer
 that fails (or is interrupted) leaves nothing behind.  Temporary names are
 ``.{name}.tmp-{pid}-{random}.tmp``: hidden, never matched by a glob for the final suffix
-(``*.rrd``, ``*.parquet``), and recognised by :func:`is_temp_name` so that a clean-up after a
-kill can remove them.
+(``*.rrd``, ``*.parquet``), and recognised by :func:`is_temp_name` (as are the hidden
+``*.tmp``, ``*.partial`` and ``*.old`` folders of the folder writers) so that a clean-up after
+a kill can remove them (:func:`remove_temps`, :func:`remove_leftovers`) and nothing publishes
+them.
 
 This module sits below every other one: it imports nothing from ``ertchd``.
 """
@@ -26,7 +28,8 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["FolderListing", "atomic_path", "atomic_write_json", "atomic_write_text", "file_digest",
-           "file_kind", "is_temp_name", "list_folder", "remove_temps", "replace_folder", "temp_sibling"]
+           "file_kind", "is_temp_name", "list_folder", "remove_leftovers", "remove_temps", "replace_folder",
+           "temp_sibling"]
 
 
 def _umask() -> int:
@@ -41,9 +44,16 @@ def _umask() -> int:
     return mask
 
 
+_LEFTOVER_ENDINGS = (".tmp", ".partial", ".old")
+
+
 def is_temp_name(name: str) -> bool:
-    """True for the name of a temporary file made by :func:`temp_sibling`."""
-    return name.startswith(".") and ".tmp-" in name
+    """True for the hidden name of a writer's temporary file or folder: :func:`temp_sibling`'s
+    ``.{name}.tmp-{pid}-{random}{suffix}``, and any hidden name ending in ``.tmp``, ``.partial``
+    or ``.old`` (a demo folder being written, a store entry's work folder, a folder that
+    :func:`replace_folder` moved aside) or starting ``.partial-``.  No output has such a name."""
+    return name.startswith(".") and (".tmp-" in name or name.endswith(_LEFTOVER_ENDINGS)
+                                     or name.startswith(".partial-"))
 
 
 def temp_sibling(path: str | os.PathLike[str], *, keep_suffix: bool = False) -> Path:
@@ -158,6 +168,30 @@ def remove_temps(folder: str | os.PathLike[str]) -> list[Path]:
                 p.unlink()
                 removed.append(p)
     return removed
+
+
+def remove_leftovers(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete, at every depth below ``folder``, the temporary files and folders
+    (:func:`is_temp_name`) a killed writer left; returns what was removed.
+
+    Symbolic links are not followed (a link with a temp name is itself removed).  A store
+    entry's work folder goes through this before it is published, so a demo cut off while its
+    video was being written never becomes part of an entry.
+    """
+    removed = []
+    stack = [Path(folder)]
+    while stack:
+        with os.scandir(stack.pop()) as entries:
+            for entry in entries:
+                path = Path(entry.path)
+                is_dir = entry.is_dir(follow_symlinks=False)
+                if is_temp_name(entry.name):
+                    with suppress(FileNotFoundError):
+                        shutil.rmtree(path) if is_dir else path.unlink()
+                        removed.append(path)
+                elif is_dir:
+                    stack.append(path)
+    return sorted(removed)
 
 
 _KINDS = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),

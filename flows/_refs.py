@@ -18,6 +18,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from ertchd._io import is_temp_name
+
 NOT_REPRODUCIBLE_SUFFIXES = frozenset({".rrd"})
 """Outputs whose bytes differ between two runs on the same inputs: Rerun recordings (their
 chunk and row ids are time-based).  Nothing downstream reads them, so they are left out of
@@ -78,11 +80,16 @@ class FileRef:
 
 
 def output_files(ref: FileRef) -> list[str]:
-    """Relative paths of the files of a stage output (``""`` for a single file)."""
+    """Relative paths of the files of a stage output (``""`` for a single file).
+
+    A writer's temporary file or folder (:func:`ertchd._io.is_temp_name`), which an entry
+    published by an older version may hold, is never an output: it is left out.
+    """
     src = Path(ref.path)
     if src.is_file():
         return [""]
-    return sorted(str(f.relative_to(src)) for f in src.rglob("*") if f.is_file())
+    rels = (f.relative_to(src) for f in src.rglob("*") if f.is_file())
+    return sorted(str(r) for r in rels if not any(is_temp_name(part) for part in r.parts))
 
 
 @lru_cache(maxsize=1)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ertchd._io import remove_leftovers
 from flows._entry_lock import EntryLock
 from flows._object_store import fetch_entry, object_location, upload_entry
 from flows._refs import FileRef, sha256_path
@@ -127,8 +128,9 @@ def claim_dir(final: str | os.PathLike, resume: bool = False) -> Path:
        (:func:`fetch_entry`), publish it here and raise :class:`EntryComplete`.
     4. Otherwise return an empty folder ``.<key>.<run>.partial`` beside ``final``, unique to
        this call.  With ``resume``, the partial folder a killed run left (the newest, if
-       several) becomes this folder, so finished parts are kept; other leftovers are removed
-       (no live run can be writing them: it would hold the lock).
+       several) becomes this folder, so finished parts are kept, without the temporary files
+       and folders its writers were killed in (:func:`~ertchd._io.remove_leftovers`); other
+       leftovers are removed (no live run can be writing them: it would hold the lock).
 
     Raises
     ------
@@ -156,6 +158,7 @@ def claim_dir(final: str | os.PathLike, resume: bool = False) -> Path:
         if partials:
             partials[-1].rename(mine)
             leftovers.remove(partials[-1])
+            remove_leftovers(mine)  # a demo cut off mid-video, an atomic writer's temp file
     for p in leftovers:
         shutil.rmtree(p, ignore_errors=True)
     mine.mkdir(parents=True, exist_ok=True)
@@ -190,13 +193,17 @@ def _fetch_for_claim(final: Path, mine: Path) -> Path | None:
 def publish_dir(tmp: Path, final: Path) -> Path:
     """Move a completed work folder onto ``final`` and record its digest in the manifest.
 
-    Call while holding the entry (:func:`claim_dir`).  For an object store, the entry is then
+    Call while holding the entry (:func:`claim_dir`).  Temporary files and folders left in
+    ``tmp`` (:func:`~ertchd._io.is_temp_name`: a writer killed or failed mid-file) are removed
+    first: an entry holds only finished files.  For an object store, the entry is then
     uploaded (:func:`upload_entry`).  An older ``final`` (a damaged entry
     being recomputed) is renamed aside and removed after the new one is in place: readers
     that opened its files keep reading them, and the entry is missing only between two
     renames rather than for a whole ``rmtree``.
     """
     tmp, final = Path(tmp), Path(final)
+    if tmp.is_dir():
+        remove_leftovers(tmp)
     final.parent.mkdir(parents=True, exist_ok=True)
     old = None
     if final.exists():

@@ -115,3 +115,62 @@ def test_stage_cache_key_holds_the_source_and_counts_file_refs_by_their_data():
     assert key == call_key("digest-a", {"n": 20, "demos": before})
     with pytest.raises(TypeError, match="no stable cache key"):
         stable_inputs({"lock": threading.Lock()})
+
+
+# ------------------------------------------------- issue 25, item 5: a killed writer's temp files
+def _plant_killed_writer(final):
+    """A killed run's work folder: one finished demo, one demo cut off while its video was
+    written (``write_demo_folder``'s ``.<id>.<uuid>.tmp/``), an atomic writer's temp file, and
+    a folder ``replace_folder`` had moved aside."""
+    killed = final.with_name(f".{final.name}.999-deadbeef.partial")
+    (killed / "demos" / "d1").mkdir(parents=True)
+    (killed / "demos" / "d1" / "video.mp4").write_bytes(b"finished")
+    partial = killed / "demos" / ".d2.0123456789abcdef0123456789abcdef.tmp"
+    partial.mkdir()
+    (partial / "video.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42 cut off")
+    (killed / "demos" / ".manifest.json.tmp-999-abc123.tmp").write_text('{"demos": [')
+    (killed / "demos" / ".d0.0123456789ab.old").mkdir()
+    (killed / "demos" / ".d0.0123456789ab.old" / "video.mp4").write_bytes(b"old")
+    return killed
+
+
+def test_a_killed_writers_temp_files_are_never_published(tmp_path):
+    """``--resume`` adopts a killed run's work folder: its finished parts are kept, its temp
+    files and folders are removed, and nothing hidden and temporary reaches the entry, its
+    manifest or a run folder's ``outputs.json``."""
+    from ertchd.bench import get_profile
+    from flows._outputs import publish_run
+    from flows._refs import output_files
+    from flows._rundir import RunLock, open_run_dir
+
+    final = tmp_path / "store" / "demonstrations" / "k5"
+    _plant_killed_writer(final)
+    with entry_scope():
+        work = claim_dir(final, resume=True)
+        assert (work / "demos" / "d1" / "video.mp4").read_bytes() == b"finished"
+        (work / "demos" / "d2").mkdir()
+        (work / "demos" / "d2" / "video.mp4").write_bytes(b"done now")
+        (work / "demos" / "manifest.json").write_text("{}")
+        ref = FileRef.of(publish_dir(work, final))
+    names = sorted(p.relative_to(final).as_posix() for p in final.rglob("*"))
+    assert names == ["demos", "demos/d1", "demos/d1/video.mp4", "demos/d2", "demos/d2/video.mp4",
+                     "demos/manifest.json"], names
+    assert output_files(ref) == ["demos/d1/video.mp4", "demos/d2/video.mp4", "demos/manifest.json"]
+    out = tmp_path / "run"
+    with RunLock(out):
+        open_run_dir(out, get_profile("tiny").to_dict(), 0)
+        files = publish_run(out, {"demonstrations": ref}, {"demonstrations": "Completed"})
+    assert not any("tmp" in rel or "/." in rel for rel in files), files
+
+
+def test_temp_files_already_in_an_entry_are_not_placed_in_a_run(tmp_path):
+    """An entry published by an older version with a temp folder in it: the run folder and its
+    ``outputs.json`` still get only the real outputs."""
+    from flows._refs import output_files
+
+    entry = tmp_path / "demonstrations" / "k6"
+    (entry / ".d2.0123456789abcdef.tmp").mkdir(parents=True)
+    (entry / ".d2.0123456789abcdef.tmp" / "video.mp4").write_bytes(b"cut off")
+    (entry / ".x.json.tmp-1-a.tmp").write_text("{")
+    (entry / "manifest.json").write_text("{}")
+    assert output_files(FileRef.of(entry)) == ["manifest.json"]
