@@ -73,9 +73,42 @@ def stable_inputs(value: Any) -> Any:
                     "pass plain data, a dataclass or a FileRef")
 
 
-def call_key(source: str, inputs: dict[str, Any]) -> str:
-    """The cache key of a stage call: SHA-256 of its task's source digest and its inputs."""
-    blob = json.dumps({"source": source, "inputs": stable_inputs(inputs or {})}, sort_keys=True)
+STORE_MARK = "<store>"
+"""How :func:`portable` writes the store's root in a key."""
+
+
+def portable(value: Any, root: str | Path) -> Any:
+    """``value`` with every path below the store ``root`` (a string or a path, at any depth of
+    dicts, lists and tuples) written relative to it as ``<store>/<stage>/<key>/...``.
+
+    Keys are computed from this form, so the keys of stages that take paths in the store (the
+    trial context of the trials and plans stages names the databases by path) do not depend on
+    where the store is: a copied or moved store is served from its new place.
+    """
+    prefixes = {str(Path(root)), str(Path(root).resolve())}
+
+    def walk(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {k: walk(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return type(v)(walk(x) for x in v)
+        if isinstance(v, (str, PurePath)):
+            text = str(v)
+            for prefix in prefixes:
+                if text == prefix or text.startswith(prefix + "/"):
+                    return STORE_MARK + text[len(prefix):]
+        return v
+
+    return walk(value)
+
+
+def call_key(source: str, inputs: dict[str, Any], root: str | Path | None = None) -> str:
+    """The cache key of a stage call: SHA-256 of its task's source digest and its inputs
+    (paths below the store ``root``, if given, relative to it: :func:`portable`)."""
+    stable = stable_inputs(inputs or {})
+    if root is not None:
+        stable = portable(stable, root)
+    blob = json.dumps({"source": source, "inputs": stable}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -99,7 +132,7 @@ def lookup_entry(root: str | Path, stage: str, key: str) -> Path | None:
         with open(f, "rb") as fh:
             raw = fh.read(_MAX_RECORD + 1)
         record = json.loads(raw) if len(raw) <= _MAX_RECORD else None
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return None
     if not isinstance(record, dict) or set(record) != {"entry"} or not isinstance(record["entry"], str):
         return None

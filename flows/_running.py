@@ -61,8 +61,8 @@ def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, r
     from flows._store import complete_entry
 
     source = _SOURCES.get(stage.name)
-    key = call_key(source, get_call_parameters(stage.fn, args, kwargs)) if source is not None else None
     root = store_root()
+    key = call_key(source, get_call_parameters(stage.fn, args, kwargs), root) if source is not None else None
     entry = lookup_entry(root, stage.name, key) if key is not None else None
     how = "Completed"
     if entry is not None and complete_entry(entry) is not None:

@@ -28,7 +28,7 @@ import flows  # noqa: F401  (offline Prefect settings before prefect is imported
 from ertchd._paths import safe_child
 from ertchd._progress import progress_listener
 from flows._address import local_root, store_address
-from flows._cache import source_digest
+from flows._cache import portable, source_digest
 from flows._refs import FileRef, stage_key
 from flows._store import locked_stage
 
@@ -111,6 +111,9 @@ def _scene_key(scene: str | None) -> dict[str, str]:
 
 def _stage_dir(stage: str, **inputs: Any) -> Path:
     """The store entry of a call of ``stage`` (its inputs, its task's source, the library digest);
-    refused if a symlink in the store leads elsewhere (:func:`ertchd._paths.safe_child`)."""
-    return safe_child(store_root(), f"{stage}/{stage_key(stage, source=_SOURCES[stage], **inputs)}",
-                      what="store entry")
+    refused if a symlink in the store leads elsewhere (:func:`ertchd._paths.safe_child`).  Paths
+    in the store among the inputs count relative to it (:func:`flows._cache.portable`): a moved
+    store keeps its entries."""
+    root = store_root()
+    key = stage_key(stage, source=_SOURCES[stage], **portable(inputs, root))
+    return safe_child(root, f"{stage}/{key}", what="store entry")

@@ -24,6 +24,7 @@ import contextvars
 import functools
 import json
 import os
+import re
 import shutil
 import uuid
 from collections.abc import Callable, Iterator
@@ -103,17 +104,38 @@ def _manifest(final: Path) -> Path:
     return final.with_name(f".{final.name}.json")
 
 
+_MAX_MANIFEST = 4096  # an entry's manifest is one short line; anything longer is not ours
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+def _recorded_digest(final: Path) -> str | None:
+    """The SHA-256 the entry's manifest records, or None for a manifest that is missing, not a
+    regular file, too long, not JSON (truncated, empty, garbled, nested too deeply) or not
+    exactly ``{"sha256": "<64 hex digits>"}``."""
+    try:
+        with open(_manifest(final), "rb") as fh:
+            raw = fh.read(_MAX_MANIFEST + 1)
+        doc = json.loads(raw) if len(raw) <= _MAX_MANIFEST else None
+    except (OSError, ValueError, RecursionError):
+        return None
+    digest = doc.get("sha256") if isinstance(doc, dict) else None
+    return digest if isinstance(digest, str) and _SHA256.fullmatch(digest) else None
+
+
 def complete_entry(final: str | os.PathLike) -> FileRef | None:
     """The entry's reference if it was published (:func:`publish_dir`) and is unchanged since;
-    None if it is missing, unfinished, from before manifests, or damaged."""
+    None if it is missing, unfinished, from before manifests, or damaged: a manifest that is
+    not exactly what :func:`publish_dir` writes, an entry that is not a folder, or files whose
+    SHA-256 differs (a truncated Parquet or npz file, a deleted or added file).  The stage is
+    then recomputed and republished over it."""
     final = Path(final)
+    recorded = _recorded_digest(final)
+    if recorded is None or final.is_symlink() or not final.is_dir():
+        return None
     try:
-        recorded = json.loads(_manifest(final).read_text())["sha256"]
-    except (OSError, ValueError, KeyError, TypeError):
+        ref = FileRef.of(final)
+    except OSError:  # a file vanished or cannot be read while hashed: damaged
         return None
-    if not final.exists():
-        return None
-    ref = FileRef.of(final)
     return ref if ref.sha256 == recorded else None
 
 
@@ -149,18 +171,20 @@ def claim_dir(final: str | os.PathLike, resume: bool = False) -> Path:
         raise EntryComplete(done)
     mine = final.with_name(f".{final.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.partial")
     # ".<key>.partial" and ".<key>.<pid>.tmp" are the work folders of earlier versions; ".old"
-    # is an entry a killed publish_dir had moved aside.
-    leftovers = sorted((p for p in final.parent.glob(f".{final.name}.*") if p.is_dir()
-                        and p.name.endswith((".partial", ".tmp", ".old"))),
-                       key=lambda p: p.stat().st_mtime)
+    # is an entry a killed publish_dir had moved aside, ".<key>.json.<run>.tmp" its manifest
+    # cut off by a kill or a full disk.
+    leftovers = sorted((p for p in final.parent.glob(f".{final.name}.*")
+                        if p.name.endswith((".partial", ".tmp", ".old"))),
+                       key=lambda p: p.lstat().st_mtime)
     if resume:
-        partials = [p for p in leftovers if p.name.endswith(".partial")]
+        partials = [p for p in leftovers if p.name.endswith(".partial") and p.is_dir()
+                    and not p.is_symlink()]
         if partials:
             partials[-1].rename(mine)
             leftovers.remove(partials[-1])
             remove_leftovers(mine)  # a demo cut off mid-video, an atomic writer's temp file
     for p in leftovers:
-        shutil.rmtree(p, ignore_errors=True)
+        _remove(p)
     mine.mkdir(parents=True, exist_ok=True)
     scope.work.append(mine)
     fetched = _fetch_for_claim(final, mine)  # an object store's copy, made by another machine's run
@@ -190,6 +214,14 @@ def _fetch_for_claim(final: Path, mine: Path) -> Path | None:
 
 
 
+def _remove(path: Path) -> None:
+    """Remove a file, a link or a folder, whichever ``path`` is (errors ignored)."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
 def publish_dir(tmp: Path, final: Path) -> Path:
     """Move a completed work folder onto ``final`` and record its digest in the manifest.
 
@@ -206,15 +238,21 @@ def publish_dir(tmp: Path, final: Path) -> Path:
         remove_leftovers(tmp)
     final.parent.mkdir(parents=True, exist_ok=True)
     old = None
-    if final.exists():
+    if final.exists() or final.is_symlink():
         old = final.with_name(f".{final.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.old")
         final.rename(old)
     tmp.rename(final)
     if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+        _remove(old)
     manifest = _manifest(final)
+    if manifest.is_dir() and not manifest.is_symlink():  # a damaged store: a folder in its way
+        shutil.rmtree(manifest, ignore_errors=True)
     part = manifest.with_name(f"{manifest.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
-    part.write_text(json.dumps({"sha256": sha256_path(final)}))
-    os.replace(part, manifest)
+    try:
+        part.write_text(json.dumps({"sha256": sha256_path(final)}))
+        os.replace(part, manifest)
+    except BaseException:  # a full disk, a kill: no half-written manifest stays behind
+        part.unlink(missing_ok=True)
+        raise
     upload_entry(final)  # the shared copy, for an object store (nothing otherwise)
     return final

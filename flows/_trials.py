@@ -25,6 +25,7 @@ from prefect.task_runners import ThreadPoolTaskRunner
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from ertchd._progress import report_progress
+from flows._cache import portable
 from flows._entry_lock import EntryLock
 from flows._object_store import shared_location
 from flows._refs import FileRef, stage_key
@@ -157,8 +158,11 @@ def trials_stage(prof: Any, seed: int, context: Any, specs: list, dask_address: 
     """
     log = get_run_logger()
     specs_ref = write_specs(specs, store_root() / "trial-specs")
+    # The context names the databases by path: relative to the store in the key (a moved
+    # store keeps its trials).
     local = store_root() / "trials" / stage_key("trials", profile=prof.to_dict(),
-                                                context=dataclasses.asdict(context), seed=seed)
+                                                context=portable(dataclasses.asdict(context), store_root()),
+                                                seed=seed)
     folder = shared_location(local)  # where the workers write: the folder, or an object store URL
     t0 = time.perf_counter()
     # One run at a time writes a trial folder; a second one waits and then finds the trials done.
