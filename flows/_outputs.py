@@ -37,7 +37,8 @@ def place_file(src: Path, dst: Path) -> str:
     files up to :data:`SMALL_FILE_BYTES`, and a read-only hard link for larger ones.  No way
     lets a later change of the store file (bit rot, a recompute writing in place) alter an
     earlier run's copy silently: copies are independent, and a read-only link cannot be
-    written through by accident; ``ertchd verify RUN`` finds any difference.
+    written through by accident; ``ertchd verify RUN`` finds any difference.  A copy that
+    fails (a full disk) removes what it had written: no half-copied file stays under ``dst``.
 
     Returns
     -------
@@ -50,20 +51,30 @@ def place_file(src: Path, dst: Path) -> str:
             fout = open(dst, "xb")
         except FileExistsError:
             raise FileExistsError(f"{dst} exists") from None
-        with fout:
-            try:
-                import fcntl
+        try:
+            return _fill(fin, fout, src, dst)
+        except BaseException:  # a full disk, a kill: no half-copied file under the final name
+            fout.close()
+            dst.unlink(missing_ok=True)
+            raise
 
-                fcntl.ioctl(fout.fileno(), _FICLONE, fin.fileno())
-                shutil.copystat(src, dst)
-                return "reflink"
-            except (OSError, ImportError):
-                pass
-            if src.stat().st_size <= SMALL_FILE_BYTES:
-                shutil.copyfileobj(fin, fout, 1 << 20)
-                fout.close()
-                shutil.copystat(src, dst)
-                return "copy"
+
+def _fill(fin: Any, fout: Any, src: Path, dst: Path) -> str:
+    """The body of :func:`place_file` once ``dst`` is created (as ``fout``, closed here)."""
+    with fout:
+        try:
+            import fcntl
+
+            fcntl.ioctl(fout.fileno(), _FICLONE, fin.fileno())
+            shutil.copystat(src, dst)
+            return "reflink"
+        except (OSError, ImportError):
+            pass
+        if src.stat().st_size <= SMALL_FILE_BYTES:
+            shutil.copyfileobj(fin, fout, 1 << 20)
+            fout.close()
+            shutil.copystat(src, dst)
+            return "copy"
     dst.unlink()
     os.chmod(src, 0o444)  # both names see this inode: neither may be written through
     try:
@@ -72,7 +83,6 @@ def place_file(src: Path, dst: Path) -> str:
     except OSError:
         shutil.copy2(src, dst)
         return "copy"
-
 
 
 # ----------------------------------------------------------------------------- verification

@@ -105,9 +105,11 @@ to the parent (instrumentation: the tests count library calls in the stage proce
 
 def _stage_process_init(queue: Any, setup: tuple[Callable[[], None], ...] = ()) -> None:
     """Initializer of a stage process: its progress reports go to the parent's board."""
+    from ertchd._disk import quiet_disk_errors
     from ertchd._progress import install_board
 
     install_board(_ProgressToParent(queue))
+    quiet_disk_errors()  # a stage's full disk: the run's one line says it, not a traceback here
     for fn in setup:
         fn()
 

@@ -52,10 +52,14 @@ def write_specs(specs: list, root: Path) -> FileRef:
                                  "problem_id": pl.String, "problem_index": pl.Int64, "repeat": pl.Int64,
                                  "seed": pl.Int64, "time_limit": pl.Float64})
     tmp = root / f".specs.{os.getpid()}-{time.monotonic_ns()}.tmp"
-    frame.write_parquet(tmp, statistics=False)
-    digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
-    final = root / f"{digest[:16]}.parquet"
-    os.replace(tmp, final)
+    try:
+        frame.write_parquet(tmp, statistics=False)
+        digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
+        final = root / f"{digest[:16]}.parquet"
+        os.replace(tmp, final)
+    except BaseException:  # a full disk, a kill: no temp file left in the store
+        tmp.unlink(missing_ok=True)
+        raise
     return FileRef.of(final)
 
 

@@ -1330,3 +1330,162 @@ def test_serve_checks_what_run_checks_before_serving(args, needles, tmp_path, is
         assert n in err[0], (n, err[0])
     flows.serve.main(["--profile", "tiny"])  # good arguments are served
     assert served and served[0]["cron"] == "0 2 * * *"
+
+
+# ------------------------------------------- issue 25, item 7: disks that fill or refuse
+def _no_temp_files(folder: Path) -> list[str]:
+    from ertchd._io import is_temp_name
+
+    return [str(p) for p in folder.rglob("*") if is_temp_name(p.name)]
+
+
+DISK_CASES = [  # (errno, where the write failed, wrapped as a stage's error, what the line says)
+    (28, "store", False, ["cannot write", "No space left on device (errno 28 ENOSPC)", "free space",
+                          "--store elsewhere"]),
+    (122, "store", True, ["Disk quota exceeded (errno 122 EDQUOT)", "--store elsewhere"]),
+    (28, "out", True, ["No space left on device (errno 28 ENOSPC)", "--out elsewhere"]),
+    (30, "out", False, ["Read-only file system (errno 30 EROFS)", "read-only", "--out elsewhere"]),
+    (30, "home", True, ["Read-only file system (errno 30 EROFS)", "ERTCHD_HOME=<a writable folder>"]),
+    (13, "store", False, ["cannot access", "Permission denied (errno 13 EACCES)", "--store elsewhere"]),
+]
+
+
+@pytest.mark.parametrize(("code", "where", "wrapped", "needles"), DISK_CASES)
+def test_a_disk_that_fills_or_refuses_mid_run_is_one_line(code, where, wrapped, needles, tmp_path,
+                                                          isolated_store, monkeypatch):
+    """A stage's write fails with ENOSPC / EDQUOT / EROFS / EACCES (raised where the pipeline
+    runs, also as the cause of another error, as Prefect re-raises it): exit code 1 and one
+    line naming the path, the cause and the fix; no traceback."""
+    import flows.pipeline
+
+    out = tmp_path / "run"
+    path = {"store": isolated_store / "feature" / "0123456789abcdef" / ".feature.npz.tmp-1-x.npz",
+            "out": out / "report" / "fig8.png", "home": tmp_path / "home" / "prefect" / "prefect.db"}[where]
+    error = OSError(code, os.strerror(code), str(path))
+
+    def failing(**kwargs):
+        if wrapped:
+            raise RuntimeError("stage feature[box_place/rgb] failed") from error
+        raise error
+
+    monkeypatch.setattr(flows.pipeline, "pipeline", failing)
+    res = _invoke("run", "--profile", "tiny", "--out", out)
+    assert res.exit_code == 1 and isinstance(res.exception, SystemExit), res.exception
+    starting, *rest = res.stderr.strip().splitlines()  # the line that says what starts, and where
+    assert starting.startswith("ertchd run: profile 'tiny'") and len(rest) == 1, res.stderr
+    assert rest[0].startswith("ertchd run: error: cannot ")
+    for needle in (str(path), *needles):
+        assert needle in rest[0], (needle, rest[0])
+    assert "Traceback" not in res.output and not _no_temp_files(tmp_path)
+
+
+_READ_ONLY_HOME = textwrap.dedent("""
+    import errno, os, sys
+    sys.path.insert(0, {root!r})
+    real = os.mkdir
+    def mkdir(path, *args, **kwargs):  # what a read-only file system does, also for root
+        if str(path).startswith({home!r}):
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+        return real(path, *args, **kwargs)
+    os.mkdir = mkdir
+    from ertchd.cli import app
+    app(["run", "--profile", "tiny", "--out", {out!r}])
+""")
+
+
+def test_ertchd_home_on_a_read_only_file_system_is_one_line(tmp_path):
+    home = tmp_path / "ro-home"
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PREFECT_HOME", "ERTCHD_STORE", "PREFECT_API_URL")}
+    env["ERTCHD_HOME"] = str(home)
+    code = _READ_ONLY_HOME.format(root=str(ROOT), home=str(home), out=str(tmp_path / "run"))
+    res = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 1, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert lines[0].startswith(f"ertchd run: error: cannot write {home / 'prefect'}: Read-only file system "
+                               "(errno 30 EROFS)"), lines[0]
+    assert "ERTCHD_HOME=<a writable folder>" in lines[0]
+
+
+def _enospc(*args, **kwargs):
+    raise OSError(28, "No space left on device")
+
+
+def test_writers_that_hit_a_full_disk_leave_nothing_half_written(tmp_path, monkeypatch):
+    """The atomic writers, a run folder's copies and a store entry's manifest: a full disk
+    mid-write leaves the old file (or none) under the final name and no temp file."""
+    import shutil
+
+    import flows._outputs as outputs
+    from ertchd._io import atomic_write_json
+    from flows._store import entry_scope, publish_dir
+
+    old = atomic_write_json(tmp_path / "a" / "x.json", {"old": 1})
+    with monkeypatch.context() as m:
+        m.setattr(json, "dumps", _enospc)
+        with pytest.raises(OSError, match="No space"):
+            atomic_write_json(old, {"new": 2})
+    assert json.loads(old.read_text()) == {"old": 1} and not _no_temp_files(tmp_path)
+
+    src = tmp_path / "store-file.bin"
+    src.write_bytes(b"\x01" * 5000)
+
+    def half_then_full(fin, fout, *args):
+        fout.write(fin.read(100))
+        _enospc()
+
+    with monkeypatch.context() as m:
+        m.setattr(outputs.shutil, "copyfileobj", half_then_full)
+        m.setattr(outputs.fcntl if hasattr(outputs, "fcntl") else shutil, "ioctl", _enospc, raising=False)
+        with pytest.raises(OSError, match="No space"):
+            outputs.place_file(src, tmp_path / "placed.bin")
+    assert not (tmp_path / "placed.bin").exists()
+
+    final = tmp_path / "store" / "feature" / "0123456789abcdef"
+    work = final.with_name(".0123456789abcdef.1-a.partial")
+    work.mkdir(parents=True)
+    (work / "feature.npz").write_bytes(b"done")
+    real_write_text = Path.write_text
+
+    def full_for_manifests(self, *args, **kwargs):
+        if ".json." in self.name:
+            real_write_text(self, '{"sha2')  # a part of it made it to the disk
+            _enospc()
+        return real_write_text(self, *args, **kwargs)
+
+    with monkeypatch.context() as m, entry_scope():
+        m.setattr(Path, "write_text", full_for_manifests)
+        with pytest.raises(OSError, match="No space"):
+            publish_dir(work, final)
+    assert sorted(p.name for p in final.parent.iterdir()) == ["0123456789abcdef"]  # no manifest: not complete
+
+
+def test_prefects_console_does_not_print_a_disk_errors_traceback(capsys):
+    """The run's one line says it; Prefect's and Dask's console handlers drop the record (the
+    API handler, not a stream, keeps it)."""
+    import io
+    import logging
+
+    from ertchd._disk import quiet_disk_errors
+
+    stream = io.StringIO()
+    handler = logging.StreamHandler(stream)
+    logger = logging.getLogger("prefect.test_disk_errors")
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        quiet_disk_errors()
+        try:
+            try:
+                raise OSError(28, "No space left on device", "/x/store/a")
+            except OSError as exc:
+                raise RuntimeError("Task run failed") from exc
+        except RuntimeError:
+            logger.exception("Task run failed with exception")
+        logger.error("Finished in state Failed('... [Errno 28] No space left on device: /x')")
+        logger.error("another failure")
+    finally:
+        logger.removeHandler(handler)
+    assert stream.getvalue() == "another failure\n"

@@ -1,4 +1,5 @@
-"""Refused inputs as one line: exit code 2, ``ertchd <command>: error: <what and the fix>``."""
+"""Refused inputs as one line: exit code 2, ``ertchd <command>: error: <what and the fix>``;
+a disk that is full, read-only or forbidden (:mod:`ertchd._disk`) as one line too, exit code 1."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ from typing import Any
 import click
 import typer
 from typer.core import TyperGroup
+
+from ertchd._disk import disk_error, disk_error_message
 
 try:  # typer >= 0.16 carries its own copy of click: its exceptions are not click's
     from typer import _click as _typer_click
@@ -23,7 +26,10 @@ class OneLineErrors(TyperGroup):
     """Usage and input errors as one line on stderr instead of a usage text and a box.
 
     Click prints "Usage: ...", "Try ... --help" and the error in a panel; a refused input
-    deserves one line that names the value and the fix, like the library's messages.
+    deserves one line that names the value and the fix, like the library's messages.  An
+    ``OSError`` of a full, read-only or forbidden file system, however deep in a stage it was
+    raised (:func:`ertchd._disk.disk_error`), ends the command with exit code 1 and one line
+    naming the path, the cause and the fix (:func:`ertchd._disk.disk_error_message`).
     """
 
     def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
@@ -43,12 +49,24 @@ class OneLineErrors(TyperGroup):
         except _ABORT:
             click.echo("aborted", err=True)
             code = 1
+        except Exception as exc:  # a full, read-only or forbidden disk: one line, not a traceback
+            err = disk_error(exc)
+            if err is None:
+                raise
+            click.echo(f"{_command(args)}: error: {disk_error_message(err)}", err=True)
+            code = 1
         else:
             code = rv if isinstance(rv, int) else 0
         if not standalone_mode:
             return code
         sys.exit(code)
 
+
+def _command(args: Any) -> str:
+    """``ertchd <command>`` of the command line ``args`` (``sys.argv`` when None)."""
+    words = list(sys.argv[1:] if args is None else args)
+    name = next((w for w in words if not str(w).startswith("-")), None)
+    return f"ertchd {name}" if name else "ertchd"
 
 
 class CliError(click.ClickException):
