@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import psutil
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "datasets"))
 
@@ -117,3 +118,65 @@ def test_the_watchdog_ends_the_children_of_a_dead_parent():
     parent.wait(timeout=10)
     gone, alive = psutil.wait_procs(sleepers, timeout=15)
     assert not alive and len(gone) == 2
+
+
+_STALLED_SHUTDOWN = """
+import logging, subprocess, sys, time
+sys.path.insert(0, {root!r})
+import httpx
+import flows.pipeline
+
+def pipeline(**kwargs):  # a run whose shutdown talks to a Prefect API that no longer answers
+    subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])  # like Prefect's server
+    print("running", flush=True)
+    try:
+        time.sleep(600)
+    except BaseException:
+        request = httpx.Request("POST", "http://127.0.0.1:4200/api/flow_runs/x/set_state")
+        for attempt in range(3):  # Prefect's client retries; its logger has a level of its own
+            try:
+                raise httpx.ConnectError("All connection attempts failed", request=request)
+            except httpx.ConnectError:
+                logging.getLogger("prefect.client").exception("attempt %d to report the crash", attempt)
+        time.sleep({stall})
+        raise httpx.ConnectError("All connection attempts failed", request=request)
+
+flows.pipeline.pipeline = pipeline
+from ertchd.cli import app
+app(["run", "--profile", "tiny", "--out", "run"])
+"""
+
+
+@pytest.mark.parametrize(("sig", "stall"), [(signal.SIGTERM, 0), (signal.SIGTERM, 160), (signal.SIGINT, 160)],
+                         ids=["SIGTERM-api-call-fails", "SIGTERM-api-call-hangs", "SIGINT-api-call-hangs"])
+def test_stopping_does_not_depend_on_the_prefect_api(sig, stall, tmp_path):
+    """SIGTERM or SIGINT while the flow's shutdown calls an API that fails (a ConnectError, after
+    Prefect's client logged its retries) or hangs (a server stalled under load): "stopped:" as
+    the one line within seconds, code 130, no traceback, and the run's children gone (issue 25,
+    item 9)."""
+    from ertchd.cli._stop import STOP_GRACE_S
+
+    env = os.environ | {"ERTCHD_HOME": str(tmp_path / "home")}
+    for key in ("PREFECT_HOME", "ERTCHD_STORE", "PREFECT_API_URL"):
+        env.pop(key, None)
+    code = _STALLED_SHUTDOWN.format(root=str(Path(__file__).resolve().parents[1]), stall=stall)
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "running", proc.stderr.read() if proc.poll() else ""
+        family = psutil.Process(proc.pid).children(recursive=True)
+        start = time.monotonic()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    took = time.monotonic() - start
+    assert proc.returncode == 130, err
+    assert took < STOP_GRACE_S + 3.0, f"took {took:.1f} s"
+    assert "Traceback" not in err and "ConnectError" not in err, err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert lines[0].startswith("ertchd run: profile 'tiny'") and len(lines) == 2, err
+    assert lines[-1] == ("stopped: finished stages and trials are kept; continue with "
+                         "`ertchd run --resume --out run`")
+    _, alive = psutil.wait_procs(family, timeout=5)
+    assert not alive, [" ".join(p.cmdline())[:80] for p in alive]

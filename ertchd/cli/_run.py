@@ -20,7 +20,7 @@ import typer
 
 from ertchd.cli._common import TrackBackend, _check_task, _run_dir
 from ertchd.cli._errors import CliError
-from ertchd.cli._stop import _exit_stopped, _stop_on_signals
+from ertchd.cli._stop import _exit_stopped, run_stoppable
 
 
 def run(
@@ -194,23 +194,34 @@ def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_arg
         raise CliError(str(exc)) from None
     from prefect.exceptions import TerminationSignal
 
+    from ertchd._disk import quiet_disk_errors
     from ertchd._watchdog import watch_parent
     from flows.pipeline import pipeline  # Prefect is imported only here: the library never needs it
+
+    quiet_disk_errors()  # a full or read-only disk is one line (OneLineErrors), not Prefect's traceback
 
     # A `kill -9` of this process runs nothing here: the watchdog, a process of its own, then
     # ends Prefect's server, the stage workers and the Dask cluster within seconds.  Ended
     # normally (or stopped), this process cleans up itself and sends the watchdog away.
     watchdog = watch_parent()
-    try:
-        with _stop_on_signals(stopped), progress_board():
+
+    def flow() -> dict[str, Any]:
+        with progress_board():
             return pipeline(**flow_args)
+
+    def before_exit() -> None:
+        lock.release()
+        watchdog.terminate()
+
+    try:
+        # Stopped (Ctrl-C, kill): one line and code 130 within seconds, whatever the flow's
+        # unwinding raises or waits for (an API call that reports the crash, under load).
+        return run_stoppable(flow, stopped, before_exit)
     except RunFolderError as exc:
         raise CliError(str(exc)) from None
     except (KeyboardInterrupt, TerminationSignal):
-        # Prefect has recorded the crash by now; what is left is its exit-time clean-up,
-        # which logs and can take seconds: stop its server here and leave with one line.
-        lock.release()
-        watchdog.terminate()
+        # A signal that came before the handlers were in place: the same way out.
+        before_exit()
         _exit_stopped(stopped)
     finally:
         watchdog.terminate()
