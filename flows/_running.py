@@ -61,8 +61,8 @@ def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, r
     from flows._store import complete_entry
 
     source = _SOURCES.get(stage.name)
-    key = call_key(source, get_call_parameters(stage.fn, args, kwargs)) if source is not None else None
     root = store_root()
+    key = call_key(source, get_call_parameters(stage.fn, args, kwargs), root) if source is not None else None
     entry = lookup_entry(root, stage.name, key) if key is not None else None
     how = "Completed"
     if entry is not None and complete_entry(entry) is not None:
@@ -105,9 +105,11 @@ to the parent (instrumentation: the tests count library calls in the stage proce
 
 def _stage_process_init(queue: Any, setup: tuple[Callable[[], None], ...] = ()) -> None:
     """Initializer of a stage process: its progress reports go to the parent's board."""
+    from ertchd._disk import quiet_disk_errors
     from ertchd._progress import install_board
 
     install_board(_ProgressToParent(queue))
+    quiet_disk_errors()  # a stage's full disk: the run's one line says it, not a traceback here
     for fn in setup:
         fn()
 

@@ -24,6 +24,7 @@ import contextvars
 import functools
 import json
 import os
+import re
 import shutil
 import uuid
 from collections.abc import Callable, Iterator
@@ -32,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ertchd._io import remove_leftovers
 from flows._entry_lock import EntryLock
 from flows._object_store import fetch_entry, object_location, upload_entry
 from flows._refs import FileRef, sha256_path
@@ -102,17 +104,38 @@ def _manifest(final: Path) -> Path:
     return final.with_name(f".{final.name}.json")
 
 
+_MAX_MANIFEST = 4096  # an entry's manifest is one short line; anything longer is not ours
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+def _recorded_digest(final: Path) -> str | None:
+    """The SHA-256 the entry's manifest records, or None for a manifest that is missing, not a
+    regular file, too long, not JSON (truncated, empty, garbled, nested too deeply) or not
+    exactly ``{"sha256": "<64 hex digits>"}``."""
+    try:
+        with open(_manifest(final), "rb") as fh:
+            raw = fh.read(_MAX_MANIFEST + 1)
+        doc = json.loads(raw) if len(raw) <= _MAX_MANIFEST else None
+    except (OSError, ValueError, RecursionError):
+        return None
+    digest = doc.get("sha256") if isinstance(doc, dict) else None
+    return digest if isinstance(digest, str) and _SHA256.fullmatch(digest) else None
+
+
 def complete_entry(final: str | os.PathLike) -> FileRef | None:
     """The entry's reference if it was published (:func:`publish_dir`) and is unchanged since;
-    None if it is missing, unfinished, from before manifests, or damaged."""
+    None if it is missing, unfinished, from before manifests, or damaged: a manifest that is
+    not exactly what :func:`publish_dir` writes, an entry that is not a folder, or files whose
+    SHA-256 differs (a truncated Parquet or npz file, a deleted or added file).  The stage is
+    then recomputed and republished over it."""
     final = Path(final)
+    recorded = _recorded_digest(final)
+    if recorded is None or final.is_symlink() or not final.is_dir():
+        return None
     try:
-        recorded = json.loads(_manifest(final).read_text())["sha256"]
-    except (OSError, ValueError, KeyError, TypeError):
+        ref = FileRef.of(final)
+    except OSError:  # a file vanished or cannot be read while hashed: damaged
         return None
-    if not final.exists():
-        return None
-    ref = FileRef.of(final)
     return ref if ref.sha256 == recorded else None
 
 
@@ -127,8 +150,9 @@ def claim_dir(final: str | os.PathLike, resume: bool = False) -> Path:
        (:func:`fetch_entry`), publish it here and raise :class:`EntryComplete`.
     4. Otherwise return an empty folder ``.<key>.<run>.partial`` beside ``final``, unique to
        this call.  With ``resume``, the partial folder a killed run left (the newest, if
-       several) becomes this folder, so finished parts are kept; other leftovers are removed
-       (no live run can be writing them: it would hold the lock).
+       several) becomes this folder, so finished parts are kept, without the temporary files
+       and folders its writers were killed in (:func:`~ertchd._io.remove_leftovers`); other
+       leftovers are removed (no live run can be writing them: it would hold the lock).
 
     Raises
     ------
@@ -147,17 +171,20 @@ def claim_dir(final: str | os.PathLike, resume: bool = False) -> Path:
         raise EntryComplete(done)
     mine = final.with_name(f".{final.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.partial")
     # ".<key>.partial" and ".<key>.<pid>.tmp" are the work folders of earlier versions; ".old"
-    # is an entry a killed publish_dir had moved aside.
-    leftovers = sorted((p for p in final.parent.glob(f".{final.name}.*") if p.is_dir()
-                        and p.name.endswith((".partial", ".tmp", ".old"))),
-                       key=lambda p: p.stat().st_mtime)
+    # is an entry a killed publish_dir had moved aside, ".<key>.json.<run>.tmp" its manifest
+    # cut off by a kill or a full disk.
+    leftovers = sorted((p for p in final.parent.glob(f".{final.name}.*")
+                        if p.name.endswith((".partial", ".tmp", ".old"))),
+                       key=lambda p: p.lstat().st_mtime)
     if resume:
-        partials = [p for p in leftovers if p.name.endswith(".partial")]
+        partials = [p for p in leftovers if p.name.endswith(".partial") and p.is_dir()
+                    and not p.is_symlink()]
         if partials:
             partials[-1].rename(mine)
             leftovers.remove(partials[-1])
+            remove_leftovers(mine)  # a demo cut off mid-video, an atomic writer's temp file
     for p in leftovers:
-        shutil.rmtree(p, ignore_errors=True)
+        _remove(p)
     mine.mkdir(parents=True, exist_ok=True)
     scope.work.append(mine)
     fetched = _fetch_for_claim(final, mine)  # an object store's copy, made by another machine's run
@@ -187,27 +214,45 @@ def _fetch_for_claim(final: Path, mine: Path) -> Path | None:
 
 
 
+def _remove(path: Path) -> None:
+    """Remove a file, a link or a folder, whichever ``path`` is (errors ignored)."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
 def publish_dir(tmp: Path, final: Path) -> Path:
     """Move a completed work folder onto ``final`` and record its digest in the manifest.
 
-    Call while holding the entry (:func:`claim_dir`).  For an object store, the entry is then
+    Call while holding the entry (:func:`claim_dir`).  Temporary files and folders left in
+    ``tmp`` (:func:`~ertchd._io.is_temp_name`: a writer killed or failed mid-file) are removed
+    first: an entry holds only finished files.  For an object store, the entry is then
     uploaded (:func:`upload_entry`).  An older ``final`` (a damaged entry
     being recomputed) is renamed aside and removed after the new one is in place: readers
     that opened its files keep reading them, and the entry is missing only between two
     renames rather than for a whole ``rmtree``.
     """
     tmp, final = Path(tmp), Path(final)
+    if tmp.is_dir():
+        remove_leftovers(tmp)
     final.parent.mkdir(parents=True, exist_ok=True)
     old = None
-    if final.exists():
+    if final.exists() or final.is_symlink():
         old = final.with_name(f".{final.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.old")
         final.rename(old)
     tmp.rename(final)
     if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+        _remove(old)
     manifest = _manifest(final)
+    if manifest.is_dir() and not manifest.is_symlink():  # a damaged store: a folder in its way
+        shutil.rmtree(manifest, ignore_errors=True)
     part = manifest.with_name(f"{manifest.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
-    part.write_text(json.dumps({"sha256": sha256_path(final)}))
-    os.replace(part, manifest)
+    try:
+        part.write_text(json.dumps({"sha256": sha256_path(final)}))
+        os.replace(part, manifest)
+    except BaseException:  # a full disk, a kill: no half-written manifest stays behind
+        part.unlink(missing_ok=True)
+        raise
     upload_entry(final)  # the shared copy, for an object store (nothing otherwise)
     return final
