@@ -3,9 +3,11 @@
 Large data never goes through Prefect: a task writes its outputs below
 ``<store>/<stage>/<key>/`` and returns a :class:`FileRef` (path + SHA-256), which is what
 Prefect persists.  ``key`` (:func:`stage_key`) is a hash of the stage's inputs, the source of
-the stage's task and the digest of the ``ertchd`` library code (:func:`library_digest`), so
-the same inputs and code always land in the same folder, and an edit in ``ertchd/`` moves
-every downstream stage to a new one.
+the stage's task and the digest of the ``ertchd`` code the stage uses (its import closure,
+:mod:`flows._closure`), so the same inputs and code always land in the same folder, and an
+edit in ``ertchd/`` moves the stages that use the edited code (and those after them) to new
+ones.  :func:`library_digest`, of the whole library, answers "the same ertchd?" (the Dask
+workers' check, the report's "code" line).
 """
 
 from __future__ import annotations
@@ -99,8 +101,8 @@ def library_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def stage_key(stage: str, **inputs: Any) -> str:
-    """A short, stable key of a stage's inputs (JSON of the inputs + the library digest)."""
-    blob = json.dumps({"stage": stage, "code": library_digest(), **inputs}, sort_keys=True,
-                      default=str)
+def stage_key(stage: str, code: str, **inputs: Any) -> str:
+    """A short, stable key of a stage's inputs: JSON of the inputs and ``code``, the digest of
+    the code the stage uses (:func:`flows._stage_tasks.stage_code`)."""
+    blob = json.dumps({"stage": stage, "code": code, **inputs}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]

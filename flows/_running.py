@@ -75,7 +75,7 @@ def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, r
     state = getattr(done, "state", done)
     ref = state.result()
     if how == "Cached" and Path(ref.path) != entry.resolve():
-        how = "Completed"  # the stage's own key led elsewhere (e.g. another library digest)
+        how = "Completed"  # the stage's own key led elsewhere (e.g. another digest of its code)
     states[label] = how
     if key is not None:
         record_entry(root, stage.name, key, ref.path)

@@ -5,8 +5,9 @@ key of its inputs and source (:func:`flows._cache.call_key`, :func:`flows._runni
 never by Prefect's result records (Prefect's caching and result persistence are off: see
 :mod:`flows._cache`); it runs as :func:`~flows._store.locked_stage` (one writer per store
 entry) and logs a "started" and a "done in" line. Its outputs go below :func:`_stage_dir`, the
-store entry keyed by its inputs, its source and the library digest
-(:func:`~flows._refs.stage_key`). Long stages show their progress as a Prefect progress
+store entry keyed by its inputs, its source and the digest of the code it uses
+(:func:`stage_code`, its ``ertchd`` import closure: :mod:`flows._closure`;
+:func:`~flows._refs.stage_key`). Long stages show their progress as a Prefect progress
 artifact (:func:`_progress_artifact`).
 """
 
@@ -29,6 +30,7 @@ from ertchd._paths import safe_child
 from ertchd._progress import progress_listener
 from flows._address import local_root, store_address
 from flows._cache import source_digest
+from flows._closure import Request, closure_digest, function_imports, import_closure
 from flows._refs import FileRef, stage_key
 from flows._store import locked_stage
 
@@ -41,6 +43,27 @@ def store_root() -> Path:
 
 _SOURCES: dict[str, str] = {}
 """Stage -> digest of its task's source, taken when the task is defined (cache and store key)."""
+
+_IMPORTS: dict[str, tuple[Request, ...]] = {}
+"""Stage -> the ``ertchd`` imports its task starts from (:func:`flows._closure.function_imports`),
+taken when the task is defined, as its source is (a served run's rebuilt function has none)."""
+
+
+def register_code(stage: str, *fns: Callable[..., Any]) -> None:
+    """Record that ``stage`` runs the library code ``fns`` import (:func:`stage_code`)."""
+    _IMPORTS[stage] = function_imports(*fns)
+
+
+def stage_code(stage: str) -> str:
+    """The digest of the code ``stage`` uses: the files of its task's ``ertchd`` import closure
+    (:func:`flows._closure.closure_digest`, once per process).  It goes into the stage's store
+    key (:func:`_stage_dir`) and, as the task's ``code`` argument, into its cache key."""
+    return closure_digest(_IMPORTS[stage])
+
+
+def stage_modules(stage: str) -> tuple[str, ...]:
+    """The ``ertchd`` modules of ``stage``'s import closure (what :func:`stage_code` digests)."""
+    return import_closure(_IMPORTS[stage])
 
 
 def _logged(fn: Callable[..., FileRef]) -> Callable[..., FileRef]:
@@ -64,7 +87,8 @@ def _logged(fn: Callable[..., FileRef]) -> Callable[..., FileRef]:
 def _stage_task(name: str, **kwargs: Any) -> Callable:
     """A stage task: it runs as :func:`~flows._store.locked_stage` (one writer per store entry),
     logging its start and end; its source digest is recorded for the cache key
-    (:func:`flows._cache.call_key`).
+    (:func:`flows._cache.call_key`), and its ``ertchd`` imports for the digest of the code it
+    uses (:func:`stage_code`).
 
     Prefect's cache and result persistence are off (``NO_CACHE``, ``persist_result=False``):
     Prefect would read a cached result back with whatever serializer the stored record names,
@@ -74,6 +98,7 @@ def _stage_task(name: str, **kwargs: Any) -> Callable:
 
     def decorate(fn: Callable[..., FileRef]) -> Any:
         _SOURCES[name] = source_digest(fn)
+        register_code(name, fn)
         return task(_logged(locked_stage(fn, log=lambda: get_run_logger().info)), name=name,
                     cache_policy=NO_CACHE, persist_result=False, **kwargs)
 
@@ -110,7 +135,8 @@ def _scene_key(scene: str | None) -> dict[str, str]:
 
 
 def _stage_dir(stage: str, **inputs: Any) -> Path:
-    """The store entry of a call of ``stage`` (its inputs, its task's source, the library digest);
-    refused if a symlink in the store leads elsewhere (:func:`ertchd._paths.safe_child`)."""
-    return safe_child(store_root(), f"{stage}/{stage_key(stage, source=_SOURCES[stage], **inputs)}",
-                      what="store entry")
+    """The store entry of a call of ``stage`` (its inputs, its task's source, the digest of the
+    code it uses, :func:`stage_code`); refused if a symlink in the store leads elsewhere
+    (:func:`ertchd._paths.safe_child`)."""
+    key = stage_key(stage, stage_code(stage), source=_SOURCES[stage], **inputs)
+    return safe_child(store_root(), f"{stage}/{key}", what="store entry")

@@ -29,7 +29,7 @@ from flows._entry_lock import EntryLock
 from flows._object_store import shared_location
 from flows._refs import FileRef, stage_key
 from flows._running import _task_runner, _workers_share_this_api
-from flows._stage_tasks import store_root
+from flows._stage_tasks import register_code, stage_code, store_root
 from flows._trial_folder import chunk_folder, done_trial_keys, localize_context, read_trials
 
 SPECS_FIELDS = ("task", "condition", "planner", "problem_id", "problem_index", "repeat", "seed", "time_limit")
@@ -125,11 +125,17 @@ def trials(specs: FileRef, context: Any, folder: str, chunk_size: int) -> int:
     return len(todo)
 
 
+# The trial folder's key has the code the trials run: the chunks' executor and runner, the
+# specs' reading and chunking (flows._closure), not the report's or the stages' code.
+register_code("trials", trial_chunk.fn, trials.fn, read_specs)
+
+
 def trials_stage(prof: Any, seed: int, context: Any, specs: list, dask_address: str | None,
                  workers: int) -> tuple[FileRef, int]:
     """Run the trials of ``specs`` that the run's trial folder lacks (the :func:`trials` subflow).
 
-    The trial folder is keyed by the profile, the trial context and the seed.  One run at a
+    The trial folder is keyed by the profile, the trial context, the seed and the code the
+    trials use (:func:`~flows._stage_tasks.stage_code`).  One run at a
     time writes it (an :class:`~flows._entry_lock.EntryLock`): a second one waits and then
     finds the trials done.  With nothing left to run, no Dask cluster is started.
 
@@ -157,7 +163,7 @@ def trials_stage(prof: Any, seed: int, context: Any, specs: list, dask_address: 
     """
     log = get_run_logger()
     specs_ref = write_specs(specs, store_root() / "trial-specs")
-    local = store_root() / "trials" / stage_key("trials", profile=prof.to_dict(),
+    local = store_root() / "trials" / stage_key("trials", stage_code("trials"), profile=prof.to_dict(),
                                                 context=dataclasses.asdict(context), seed=seed)
     folder = shared_location(local)  # where the workers write: the folder, or an object store URL
     t0 = time.perf_counter()

@@ -3,12 +3,13 @@ databases (human, RRT-Connect, GMR) → planning trials → statistics and repor
 
 Every stage is one Prefect task (:mod:`flows._stages`, made by :mod:`flows._stage_tasks`) that
 calls the library, writes its outputs below the stage store (``ERTCHD_STORE``,
-content-addressed by the stage's inputs and the ``ertchd`` code digest) and returns a
+content-addressed by the stage's inputs and the digest of the ``ertchd`` code it uses) and returns a
 :class:`~flows._refs.FileRef`. Tasks are cached across runs by their store entry, found by the
 key of their inputs and source in the store's JSON index (:mod:`flows._cache`; Prefect's
-pickled result records are not used, so nothing read from the store is unpickled); the code
-digest is one of every task's inputs, so an edit in ``ertchd/`` invalidates the stages that
-depend on it, while a recomputed stage whose data is unchanged (only its Rerun recordings
+pickled result records are not used, so nothing read from the store is unpickled); the digest
+of the code a stage uses (its ``ertchd`` import closure, :mod:`flows._closure`) is one of its
+task's inputs, so an edit in ``ertchd/`` invalidates only the stages whose code it touches
+(and those after them), while a recomputed stage whose data is unchanged (only its Rerun recordings
 differ) leaves the stages after it cached. Runs sharing the store write each entry one at a
 time (:func:`~flows._store.claim_dir`): a second run waits and reuses the entry. A cached
 result whose file was deleted or changed is detected by its hash and recomputed.
@@ -50,7 +51,7 @@ from flows._outputs import publish_run
 from flows._refs import FileRef, library_digest
 from flows._rundir import RunLock, check_run_dir, open_run_dir
 from flows._running import _check_cluster, _in_parallel, _stage_pool, run_stage
-from flows._stage_tasks import store_root
+from flows._stage_tasks import stage_code, store_root
 from flows._stages import (
     demonstrations,
     experiences,
@@ -162,12 +163,13 @@ def _scan_demos(demos: str | None, tasks: Any, tracker: str) -> dict[str, Any] |
             for t, d in found.items()}
 
 
-def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: dict[str, Any] | None,
+def _stage_chains(prof: Any, seed: int, channels: list[str], user: dict[str, Any] | None,
                   scenes: dict[str, str], rrtc: bool) -> list[tuple[str, Callable[..., Any]]]:
     """The independent chains of stages, each a function of (runner, ids) that runs its stages
     one after another and returns ``(refs, states)``: demonstrations → feature → experiences per
     task and channel (a user's demonstrations are one channel, "user", standing in for both),
-    and with ``rrtc`` ERTC-RRTC's database per task."""
+    and with ``rrtc`` ERTC-RRTC's database per task.  Each stage's ``code`` argument is the
+    digest of the code it uses (:func:`~flows._stage_tasks.stage_code`)."""
 
     def human_chain(t: str, ch: str) -> Callable[..., Any]:
         def run(runner: Any, ids: dict[str, Any]) -> tuple[dict[str, FileRef], dict[str, str]]:
@@ -175,14 +177,16 @@ def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: di
             dl, fl, el = f"demonstrations/{t}-{ch}", f"feature/{t}-{ch}", f"experiences/{t}-{ch}"
             if user:
                 d = run_stage(states, dl, user_demonstrations, t, user[t]["source"], user[t]["tracker"],
-                              user[t]["fingerprint"], code, runner=runner, ids=ids)
+                              user[t]["fingerprint"], stage_code(user_demonstrations.name), runner=runner,
+                              ids=ids)
             else:
-                d = run_stage(states, dl, demonstrations, t, ch, prof.trials_per_target, seed, code,
-                              runner=runner, ids=ids)
-            f = run_stage(states, fl, feature, t, ch, d, code, scenes.get(t), runner=runner, ids=ids,
-                          upstream={"demos": ids.get(dl)})
-            e = run_stage(states, el, experiences, t, ch, f, prof.experiences, seed, code, scenes.get(t),
-                          runner=runner, ids=ids, upstream={"feature_ref": ids.get(fl)})
+                d = run_stage(states, dl, demonstrations, t, ch, prof.trials_per_target, seed,
+                              stage_code(demonstrations.name), runner=runner, ids=ids)
+            f = run_stage(states, fl, feature, t, ch, d, stage_code(feature.name), scenes.get(t),
+                          runner=runner, ids=ids, upstream={"demos": ids.get(dl)})
+            e = run_stage(states, el, experiences, t, ch, f, prof.experiences, seed,
+                          stage_code(experiences.name), scenes.get(t), runner=runner, ids=ids,
+                          upstream={"feature_ref": ids.get(fl)})
             return {dl: d, fl: f, el: e}, states
 
         return run
@@ -192,7 +196,8 @@ def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: di
             states: dict[str, str] = {}
             label = f"rrtc-experiences/{t}"
             r = run_stage(states, label, rrtc_experiences, t, prof.rrtc_experiences, seed,
-                          prof.rrtc_time_limit, prof.rrtc_budget, code, scenes.get(t), runner=runner, ids=ids)
+                          prof.rrtc_time_limit, prof.rrtc_budget, stage_code(rrtc_experiences.name),
+                          scenes.get(t), runner=runner, ids=ids)
             return {label: r}, states
 
         return run
@@ -222,7 +227,7 @@ def _run_chains(chains: list[tuple[str, Callable[..., Any]]], runner: Any, refs:
         states.update(st)
 
 
-def _run_stages(prof: Any, seed: int, code: str, channels: list[str], user: dict[str, Any] | None,
+def _run_stages(prof: Any, seed: int, channels: list[str], user: dict[str, Any] | None,
                 scenes: dict[str, str], until: str, workers: int,
                 runner: Any) -> tuple[dict[str, FileRef], dict[str, str]]:
     """Every stage before the trials (:func:`_stage_chains`), chain by chain on ``runner``.
@@ -238,7 +243,7 @@ def _run_stages(prof: Any, seed: int, code: str, channels: list[str], user: dict
     states: dict[str, str] = {}
     log = get_run_logger()
     t0 = time.perf_counter()
-    chains = _stage_chains(prof, seed, code, channels, user, scenes,
+    chains = _stage_chains(prof, seed, channels, user, scenes,
                            rrtc=until != "experiences" and "ERTC-RRTC" in prof.planners)
     log.info("stages: %d chains on %d processes", len(chains), workers)
     # ERTC-RRTC's builds have a wall-time budget (rrtc_budget): beside the CPU-heavy RGB
@@ -278,9 +283,11 @@ def _trial_context(prof: Any, seed: int, channels: list[str], refs: dict[str, Fi
 def _report_meta(prof: Any, seed: int, code: str, n_trials: int, user: dict[str, Any] | None,
                  scenes: dict[str, str]) -> dict[str, Any]:
     """The run's metadata for the report (its "Run" list) and the report stage's key: profile,
-    seed, code digest, number of trials (``n_trials``, the key the report's "Run" list shows as
-    "trials"), the ``--demos`` folder (``demos_folder``) and the digests of a user's
-    demonstrations and scenes (keys of the report stage; the report names the folder and tasks)."""
+    seed, the whole library's digest (``code``: the report's "code" line names the ertchd that
+    ran when there is no git commit, so the report follows any edit), number of trials
+    (``n_trials``, the key the report's "Run" list shows as "trials"), the ``--demos`` folder
+    (``demos_folder``) and the digests of a user's demonstrations and scenes (keys of the
+    report stage; the report names the folder and tasks)."""
     meta = {"profile": prof.to_dict(), "seed": seed, "code": code, "n_trials": n_trials}
     if user:
         meta["demos_folder"] = next(iter(user.values()))["source"]
@@ -308,7 +315,7 @@ def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | 
     channels = sorted({CHANNEL_OF_CONDITION[c] for c in prof.conditions})
     scenes = scenes or {}
     log = get_run_logger()
-    refs, states = _run_stages(prof, seed, code, channels, user, scenes, until, workers, runner)
+    refs, states = _run_stages(prof, seed, channels, user, scenes, until, workers, runner)
     if until == "experiences":
         publish_run(run_dir, refs, states)
         result = {"run_dir": str(run_dir), "report": None, "stages": states}
@@ -321,9 +328,10 @@ def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | 
     meta = _report_meta(prof, seed, code, len(specs), user, scenes)
     states["trials"] = f"{ran} run"
     rep, plans = _in_parallel([
-        functools.partial(run_stage, states, "report", report, trials_ref, meta, code, runner=runner),
-        functools.partial(run_stage, states, "plans", plan_recordings, list(prof.tasks), context, seed, code,
-                          runner=runner)])
+        functools.partial(run_stage, states, "report", report, trials_ref, meta, stage_code(report.name),
+                          runner=runner),
+        functools.partial(run_stage, states, "plans", plan_recordings, list(prof.tasks), context, seed,
+                          stage_code(plan_recordings.name), runner=runner)])
     refs["trials"], refs["report"], refs["plans"] = trials_ref, rep, plans
     publish_run(run_dir, refs, states)
     result = {"run_dir": str(run_dir), "report": str(run_dir / "report" / "report.md"), "stages": states}
