@@ -1,5 +1,6 @@
 """Checks before the first stage: worker count, scheduler address, the store, every Dask worker.
 
+The one pre-flight of a run (:func:`flows._preflight.preflight`) calls them in its order.
 Nothing here imports Prefect, so the command line can refuse a bad ``--workers``,
 ``--dask-address`` or ``--store`` in well under a second, before the flow (and its API
 server) starts.  Every refusal is a :class:`~flows._rundir.RunFolderError` of one line naming
@@ -11,7 +12,7 @@ from __future__ import annotations
 import os
 import socket
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -25,7 +26,7 @@ PROBE_TIMEOUT = 5.0
 """Seconds a Dask worker waits for the Prefect API's health check."""
 
 
-# ----------------------------------------------------------------- a run's inputs, all at once
+# ------------------------------------------------------------------------- profile, schedule
 def check_profile(profile: str | dict[str, Any]) -> Any:
     """The checked :class:`~ertchd.bench.Profile` of a profile name, file or dict (names of
     tasks, conditions and planners, the ``base`` chain), or one line ``--profile: ...``."""
@@ -51,43 +52,6 @@ def check_cron(cron: str) -> str:
         raise RunFolderError(f"--cron {cron!r} is not a cron schedule ({why}); give five fields "
                              "minute hour day month weekday, e.g. \"0 2 * * *\" (daily at 02:00)") from None
     return cron
-
-
-def check_run_inputs(prof: Any, *, until: str = "report", demos: str | os.PathLike | None = None,
-                     tracker: str = "marker", scenes: Sequence[str | os.PathLike] | None = None,
-                     workers: int = 2, dask_address: str | None = None,
-                     store: str | None = None, yes: bool = False) -> None:
-    """Refuse, before the first stage, what a run of ``prof`` could not use: ``until``, the
-    demonstrations folder, the scene files, ``workers`` (at most the machine's cores for a local
-    cluster), the run's worst-case size (`check_run_size`; ``yes`` accepts one past a day), the
-    store (default ``ERTCHD_STORE``), ``dask_address`` and every worker of its cluster.  What
-    ``ertchd run`` and ``flows.serve`` check before anything runs.
-
-    Raises
-    ------
-    ertchd.demo.UserDemoError
-        A problem of the demonstrations folder (one line per problem).
-    ValueError
-        Anything else, one line (a :class:`~flows._rundir.RunFolderError`, a scene file's error).
-    """
-    if until not in ("experiences", "report"):
-        raise RunFolderError(f"--until {until!r}: choose experiences or report")
-    if demos is not None:
-        from ertchd.demo import scan_user_demonstrations
-
-        scan_user_demonstrations(demos, prof.tasks, tracker=tracker)
-    if scenes:
-        from flows.pipeline import load_scenes
-
-        load_scenes([str(f) for f in scenes], prof.tasks)
-    check_workers(workers, dask_address)
-    check_run_size(prof, workers, yes=yes, dask_address=dask_address)
-    store = os.environ["ERTCHD_STORE"] if store is None else store
-    check_store(store)
-    if dask_address:
-        check_dask_address(dask_address)
-        # Every worker: the same ertchd, the store, the Prefect API (one line if one lacks any).
-        preflight_cluster(dask_address, store)
 
 
 # ------------------------------------------------------------------------------ simple checks
@@ -283,21 +247,6 @@ def check_cluster(client: Any, store: str, api_url: str | None, api_is_temporary
         log(f"Dask cluster {client.scheduler.address}: {len(workers)} worker(s) run this ertchd, see the "
             f"store {store} and report to the Prefect API at {api}")
     return workers
-
-
-def preflight_cluster(address: str, store: str, timeout: float = 10.0) -> list[str]:
-    """:func:`check_cluster` before the flow starts (``ertchd run --dask-address``): the API is
-    ``PREFECT_API_URL``, or this run's temporary server when it is unset."""
-    import distributed
-
-    api = os.environ.get("PREFECT_API_URL") or None
-    try:
-        client = distributed.Client(address, timeout=f"{timeout:g}s")
-    except (OSError, TimeoutError) as exc:
-        raise RunFolderError(f"--dask-address {address!r}: cannot connect to the Dask scheduler "
-                             f"({type(exc).__name__}: {exc})") from None
-    with client:
-        return check_cluster(client, store, api, api is None, log=print)
 
 
 # ------------------------------------------------------------------------------------ the store

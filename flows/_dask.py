@@ -24,11 +24,11 @@ temporary local one gets for free:
   task without an API: a worker on another machine needs a server it can reach
   (``prefect server start --host 0.0.0.0``).
 * **Every worker must see the same store.**  :func:`flows._checks.check_cluster` runs a
-  probe on every worker before the first trial: the worker's ``ertchd`` code digest equals
-  the driver's, the Prefect API answers, and the store holds a token file the driver wrote
-  just before (a worker with a local folder of the same name would otherwise store its
-  trials where the driver never looks) and accepts a file.  Any failure is one line naming
-  the worker, the problem and the fix.
+  probe on every worker before the first stage, once (:func:`flows._preflight.preflight`):
+  the worker's ``ertchd`` code digest equals the driver's, the Prefect API answers, and the
+  store holds a token file the driver wrote just before (a worker with a local folder of the
+  same name would otherwise store its trials where the driver never looks) and accepts a
+  file.  Any failure is one line naming the worker, the problem and the fix.
 """
 
 from __future__ import annotations

@@ -17,9 +17,7 @@ from prefect import get_run_logger
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from ertchd._progress import finish_progress, report_progress
-from flows._address import store_address
 from flows._cache import call_key, lookup_entry, record_entry
-from flows._checks import check_cluster
 from flows._refs import FileRef
 
 
@@ -181,26 +179,13 @@ def _in_parallel(jobs: list[Callable[[], Any]]) -> list[Any]:
 @contextmanager
 def _workers_share_this_api(dask_address: str | None) -> Iterator[None]:
     """Workers report to this run's Prefect API instead of each starting a temporary server
-    of its own (:func:`flows._dask.api_for_workers`); an existing cluster's workers are
-    checked first (:func:`flows._checks.check_cluster`: same code, the store, the API)."""
+    of its own (:func:`flows._dask.api_for_workers`).  An existing cluster's workers were
+    probed once, before the first stage (:func:`flows._preflight.preflight`: same code, the
+    store, the API), so they are not probed again here."""
     from flows._dask import api_for_workers, run_api_url
 
-    if dask_address:
-        _check_cluster(dask_address)
     with api_for_workers(run_api_url()[0]):
         yield
-
-
-def _check_cluster(dask_address: str, log: Callable[[str], None] | None = print) -> None:
-    """Every worker of the cluster at ``dask_address`` runs this ertchd, sees the store and
-    reaches this run's Prefect API (:func:`flows._checks.check_cluster`)."""
-    import distributed
-
-    from flows._dask import run_api_url
-
-    api_url, temporary = run_api_url()
-    with distributed.Client(dask_address, timeout="10s") as client:
-        check_cluster(client, store_address(), api_url, temporary, log=log)
 
 
 def _local_cluster(**kwargs: Any) -> Any:

@@ -32,7 +32,6 @@ table and the run folder as artifacts, and the flow's result persisted as JSON.
 
 from __future__ import annotations
 
-import datetime as _dt
 import functools
 import hashlib
 import time
@@ -45,12 +44,12 @@ from prefect import flow, get_run_logger
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from flows._address import store_address
 from flows._artifacts import _artifacts, _run_artifact
-from flows._checks import check_dask_address, check_store, check_workers
 from flows._object_store import shared_location
 from flows._outputs import publish_run
+from flows._preflight import Preflight, preflight
 from flows._refs import FileRef, library_digest
-from flows._rundir import RunLock, check_run_dir, open_run_dir
-from flows._running import _check_cluster, _in_parallel, _stage_pool, run_stage
+from flows._rundir import RunLock, open_run_dir
+from flows._running import _in_parallel, _stage_pool, run_stage
 from flows._stage_tasks import stage_code, store_root
 from flows._stages import (
     demonstrations,
@@ -67,17 +66,18 @@ CHANNELS = ("mocap", "rgb")
 
 
 # ----------------------------------------------------------------------------------- the flow
-UNTIL = ("experiences", "report")
-"""Where a run may stop: after the experience databases, or at the end (trials, report, plans)."""
-
-
 @flow(name="ertchd-pipeline", log_prints=True, persist_result=True, result_serializer="json",
       result_storage=store_root() / "prefect" / "flow-results")
 def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | None = None,
              dask_address: str | None = None, workers: int = 2, demos: str | None = None,
              tracker: str = "marker", until: str = "report",
-             scenes: list[str] | None = None) -> dict[str, Any]:
+             scenes: list[str] | None = None, yes: bool = False,
+             checked: Preflight | None = None) -> dict[str, Any]:
     """The whole pipeline, on the built-in demonstrations or on your own.
+
+    Every input is checked before the first stage, once (:func:`flows._preflight.preflight`):
+    by ``ertchd run`` before Prefect starts, which passes what it checked as ``checked``; or
+    here, from the other parameters, for a served run or a call from Python.
 
     Parameters
     ----------
@@ -107,60 +107,38 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
         Scene files of your own (``datasets/README.md``, "Your own scene"), each replacing the
         nominal scene of the task it names; condition-1 scenes are drawn around it.  Checked
         (PyBullet, IK) before the first stage.
+    yes : bool
+        Run a profile whose worst case on the local workers is past a day.
+    checked : flows._preflight.Preflight, optional
+        The run's inputs as :func:`~flows._preflight.preflight` checked them; when given, the
+        parameters above are not used and nothing is checked again.
 
     Raises
     ------
     flows._rundir.RunFolderError
-        Before the first stage: bad ``workers``, unreachable ``dask_address``, unwritable
-        store or run folder, a folder of another run or with other files, a folder in use.
+        Before the first stage: a bad profile, seed or ``workers``, a run past a day without
+        ``yes``, an unreachable ``dask_address`` or a worker of its cluster that lacks
+        something, an unwritable store or run folder, a folder of another run or with other
+        files, a folder in use.
     ertchd.demo.UserDemoError
         Before the first stage: every problem of ``demos``, one line each.
     ertchd.world.SceneSpecError
         Before the first stage: a scene file that is malformed, of a task not in the profile,
         or that the robot cannot work in (one line naming the file and the reason).
     """
-    from ertchd.bench import get_profile
+    if checked is None:
+        from flows._dask import run_api_url
 
-    prof = get_profile(profile)
-    check_workers(workers, dask_address)
-    if until not in UNTIL:
-        raise ValueError(f"until={until!r}: choose one of {', '.join(UNTIL)}")
-    user = _scan_demos(demos, prof.tasks, tracker)
-    scene_texts = load_scenes(scenes, prof.tasks)
-    check_store(store_address())
-    if dask_address:
-        check_dask_address(dask_address)
-        _check_cluster(dask_address, log=None)  # before the first stage (a served run has no CLI check)
-    run_dir = Path(out or Path("runs") / f"{prof.name}-{_dt.datetime.now():%Y%m%d-%H%M%S}").absolute()
-    check_run_dir(run_dir, prof.to_dict(), seed)
-    with RunLock(run_dir):
-        run_dir = open_run_dir(run_dir, prof.to_dict(), seed)
-        return _pipeline_body(prof, seed, run_dir, dask_address, workers, user, until, scene_texts)
-
-
-def load_scenes(scenes: list[str] | None, tasks: Any) -> dict[str, str]:
-    """Task name → checked scene JSON text of each of a user's scene files."""
-    from ertchd.bench import user_scenes
-    from ertchd.tasks import load_scene_file
-    from ertchd.world import SceneSpecError
-
-    tdefs = [load_scene_file(f) for f in scenes or ()]
-    for f, tdef in zip(scenes or (), tdefs, strict=True):
-        if tdef.name not in tasks:
-            raise SceneSpecError(f"{f}: a scene of {tdef.name}, which this run does not include; add "
-                                 f"the task (--task {tdef.name}) or leave the scene out")
-    return user_scenes(tdefs)
-
-
-def _scan_demos(demos: str | None, tasks: Any, tracker: str) -> dict[str, Any] | None:
-    """The checked user demonstrations per task (None: the built-in ones)."""
-    if demos is None:
-        return None
-    from ertchd.demo import scan_user_demonstrations
-
-    found = scan_user_demonstrations(demos, list(tasks), tracker=tracker)
-    return {t: {"source": str(Path(demos).resolve()), "tracker": tracker, "fingerprint": d.fingerprint()}
-            for t, d in found.items()}
+        # The run's own Prefect API is known here: the cluster probe checks the workers reach it.
+        checked = preflight(profile, seed=seed, out=out, until=until, demos=demos, tracker=tracker,
+                            scenes=scenes, workers=workers, dask_address=dask_address,
+                            store=store_address(), yes=yes, api=run_api_url(),
+                            log=get_run_logger().info)
+    prof, seed = checked.profile, checked.seed
+    with RunLock(checked.run_dir):
+        run_dir = open_run_dir(checked.run_dir, prof.to_dict(), seed)
+        return _pipeline_body(prof, seed, run_dir, checked.dask_address, checked.workers, checked.user,
+                              checked.until, checked.scenes)
 
 
 def _stage_chains(prof: Any, seed: int, channels: list[str], user: dict[str, Any] | None,

@@ -13,9 +13,11 @@ directory.  ``--dask-address`` sends the trials to an existing Dask cluster, oth
 temporary local one of ``--workers`` processes runs them.
 
 Before anything is served, the arguments are checked as ``ertchd run`` checks its own (the
-same functions, :func:`flows._checks.check_run_inputs`): the cron schedule as Prefect parses
-it, the profile, the seed, ``--workers``, the store and ``--dask-address``; a refusal is one
-line on stderr and exit code 2.
+same pre-flight, :func:`flows._preflight.preflight`): the cron schedule as Prefect parses
+it, the profile, the seed, ``--workers``, the run's size (``--yes``), the store and
+``--dask-address`` with every worker of its cluster; a refusal is one line on stderr and exit
+code 2.  Each served run then runs the same pre-flight inside its flow, when it starts (its
+run folder included, and the cluster probed again: days may have passed).
 
 Runs of the deployment never overlap: it gets a deployment concurrency limit of one run
 (Prefect's ``global_limit`` of ``serve``, held by the API server, so it also covers several
@@ -34,8 +36,8 @@ import sys
 from typing import Any
 
 import flows  # noqa: F401  (Prefect settings)
-from flows._checks import check_cron, check_profile, check_run_inputs
-from flows._rundir import RunFolderError
+from flows._checks import check_cron
+from flows._preflight import preflight
 
 OVERLAP = {"queue": "ENQUEUE", "skip": "CANCEL_NEW"}
 """``--overlap`` -> Prefect's collision strategy for a run that finds the limit taken."""
@@ -58,8 +60,9 @@ def deployment_limit(overlap: str = "queue") -> Any:
 
 def check_serve_args(args: argparse.Namespace) -> Any:
     """Everything ``ertchd run`` checks before its first stage, for the served runs: the cron
-    schedule (as Prefect will parse it), the profile, the seed, ``--workers``, the store and
-    ``--dask-address`` (:func:`flows._checks.check_run_inputs`).
+    schedule (as Prefect will parse it), then the pre-flight (:func:`flows._preflight.preflight`)
+    of the profile, the seed, ``--workers``, the run's size, the store and ``--dask-address``
+    (each run's folder is checked when that run starts).
 
     Returns
     -------
@@ -72,12 +75,8 @@ def check_serve_args(args: argparse.Namespace) -> Any:
         The first bad value, one line naming it and the fix.
     """
     check_cron(args.cron)
-    prof = check_profile(args.profile)
-    if args.seed < 0:
-        raise RunFolderError(f"--seed must be an integer >= 0, got {args.seed}")
-    check_run_inputs(prof, workers=args.workers, dask_address=args.dask_address,
-                     yes=getattr(args, "yes", False))
-    return prof
+    return preflight(args.profile, seed=args.seed, workers=args.workers, dask_address=args.dask_address,
+                     yes=getattr(args, "yes", False), check_out=False, log=print).profile
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -103,7 +102,8 @@ def main(argv: list[str] | None = None) -> None:
 
     pipeline.serve(name=args.name, cron=args.cron, global_limit=deployment_limit(args.overlap),
                    parameters={"profile": args.profile, "seed": args.seed,
-                               "dask_address": args.dask_address, "workers": args.workers},
+                               "dask_address": args.dask_address, "workers": args.workers,
+                               "yes": args.yes},
                    tags=["ertchd", "benchmark"])
 
 

@@ -4,8 +4,9 @@ against its record.
 ``ertchd run`` checks everything that can be checked before the first stage (the profile's
 names, ``--demos``, ``--scene``, ``--workers``, the store, ``--dask-address`` and every
 worker of its cluster, ``--out``) before Prefect is imported, so a refused input answers in
-about a second; then it takes the run folder's lock, runs the flow and prints where the
-outputs are.
+about a second: the run's one pre-flight (:func:`flows._preflight.preflight`), whose checked
+result the flow takes as it is.  Then it takes the run folder's lock, runs the flow and prints
+where the outputs are.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ertchd.cli._common import TrackBackend, _check_task, _run_dir
+from ertchd.cli._common import TrackBackend, _check_task
 from ertchd.cli._errors import CliError
 from ertchd.cli._stop import _exit_stopped, _stop_on_signals
 
@@ -71,13 +72,16 @@ def run(
         os.environ["ERTCHD_STORE"] = store
     import flows  # noqa: F401  (the store location, before the checks below)
     from ertchd.demo import UserDemoError
-    from flows._rundir import RunLock, check_run_dir
+    from flows._preflight import preflight
+    from flows._rundir import RunLock
 
     try:
-        profile_arg, seed, prof = _run_settings(profile, out, seed, resume, task)
-        _check_run_inputs(prof, until, demos, tracker, scene, workers, dask_address, yes)
-        out = _run_dir(out, prof.name)
-        check_run_dir(out, prof.to_dict(), seed)
+        seed, prof = _run_settings(profile, out, seed, resume, task)
+        # The one pre-flight: the flow gets its result and checks nothing again.
+        checked = preflight(prof, seed=seed, out=out, until=until, demos=demos,
+                            tracker=tracker.value, scenes=scene, workers=workers,
+                            dask_address=dask_address, yes=yes, log=print)
+        out = checked.run_dir
         lock = RunLock(out).acquire()
     except UserDemoError as exc:
         raise CliError(f"--demos {demos}: {exc}") from None
@@ -89,26 +93,21 @@ def run(
     stopped = (f"stopped: finished stages and trials are kept; continue with `ertchd run --resume "
                f"--out {out}" + (f" --demos {demos}" if demos else "")
                + "".join(f" --scene {f}" for f in scene or ()) + "`")
-    flow_args = {"profile": profile_arg, "seed": seed, "out": str(out), "dask_address": dask_address,
-                 "workers": workers, "demos": str(demos) if demos else None, "tracker": tracker.value,
-                 "until": until, "scenes": [str(f) for f in scene] if scene else None}
     try:
-        result = _run_flow(lock, out, prof.to_dict(), seed, flow_args, stopped)
+        result = _run_flow(lock, checked, stopped)
     finally:
         lock.release()
     _print_outputs(result)
 
 
 def _run_settings(profile: str | None, out: Path | None, seed: int | None, resume: bool,
-                  task: list[str] | None) -> tuple[str | dict[str, Any], int, Any]:
+                  task: list[str] | None) -> tuple[int, Any]:
     """The profile and seed of a run: those recorded in ``out`` with ``--resume`` (a
     ``--profile`` or ``--seed`` that differs is refused), else the options' (default quick and
     0), restricted to ``--task``.
 
     Returns
     -------
-    profile_arg : str or dict
-        The profile as the flow gets it (a name or file, or a profile as data).
     seed : int
     prof : ertchd.bench.Profile
         The checked profile.
@@ -145,37 +144,14 @@ def _run_settings(profile: str | None, out: Path | None, seed: int | None, resum
             for t in task:
                 _check_task(t)
             prof = prof.only_tasks(task)
-            profile_arg = prof.to_dict()
     except ValueError as exc:
         raise CliError(f"--profile: {exc}") from None
-    return profile_arg, seed, prof
+    return seed, prof
 
 
-def _check_run_inputs(prof: Any, until: str, demos: Path | None, tracker: TrackBackend,
-                      scene: list[Path] | None, workers: int, dask_address: str | None,
-                      yes: bool = False) -> None:
-    """Refuse, before the first stage, what the run could not use: ``--until``, ``--demos``,
-    ``--scene``, ``--workers``, a run past a day without ``--yes``, the store,
-    ``--dask-address`` and every worker of its cluster.
-
-    The checks are :func:`flows._checks.check_run_inputs`, which ``flows.serve`` shares.
-
-    Raises
-    ------
-    ertchd.demo.UserDemoError
-        A problem of ``--demos``.
-    ValueError
-        Anything else (a :class:`~flows._rundir.RunFolderError`, a scene file's error).
-    """
-    from flows._checks import check_run_inputs
-
-    check_run_inputs(prof, until=until, demos=demos, tracker=tracker.value, scenes=scene,
-                     workers=workers, dask_address=dask_address, yes=yes)
-
-
-def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_args: dict[str, Any],
-              stopped: str) -> dict[str, Any]:
-    """Record the run in its folder ``out`` (whose ``lock`` is held) and run the pipeline flow.
+def _run_flow(lock: Any, checked: Any, stopped: str) -> dict[str, Any]:
+    """Record the run in its folder (whose ``lock`` is held) and run the pipeline flow on the
+    inputs ``checked`` (a :class:`flows._preflight.Preflight`).
 
     Ctrl-C and ``kill`` stop the run within seconds: ``lock`` is released and the process
     exits with code 130 and the line ``stopped`` (:func:`~ertchd.cli._stop._stop_on_signals`).
@@ -189,7 +165,7 @@ def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_arg
     from flows._rundir import RunFolderError, open_run_dir
 
     try:
-        open_run_dir(out, profile, seed)
+        open_run_dir(checked.run_dir, checked.profile.to_dict(), checked.seed)
     except RunFolderError as exc:
         raise CliError(str(exc)) from None
     from prefect.exceptions import TerminationSignal
@@ -203,7 +179,7 @@ def _run_flow(lock: Any, out: Path, profile: dict[str, Any], seed: int, flow_arg
     watchdog = watch_parent()
     try:
         with _stop_on_signals(stopped), progress_board():
-            return pipeline(**flow_args)
+            return pipeline(checked=checked)
     except RunFolderError as exc:
         raise CliError(str(exc)) from None
     except (KeyboardInterrupt, TerminationSignal):
