@@ -19,7 +19,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ertchd.cli._common import TrackBackend, _check_task
+from ertchd.cli._common import TrackBackend, _check_task, _run_dir
 from ertchd.cli._errors import CliError
 from ertchd.cli._stop import _exit_stopped, _stop_on_signals
 
@@ -78,11 +78,11 @@ def run(
     try:
         seed, prof = _run_settings(profile, out, seed, resume, task)
         # The one pre-flight: the flow gets its result and checks nothing again.
+        out = _run_dir(out, prof.name)  # as given (relative stays relative in the lines below)
         checked = preflight(prof, seed=seed, out=out, until=until, demos=demos,
                             tracker=tracker.value, scenes=scene, workers=workers,
                             dask_address=dask_address, yes=yes, log=print)
-        out = checked.run_dir
-        lock = RunLock(out).acquire()
+        lock = RunLock(checked.run_dir).acquire()
     except UserDemoError as exc:
         raise CliError(f"--demos {demos}: {exc}") from None
     except ValueError as exc:  # RunFolderError, or a bad --profile next to --resume
