@@ -3,12 +3,13 @@ databases (human, RRT-Connect, GMR) → planning trials → statistics and repor
 
 Every stage is one Prefect task (:mod:`flows._stages`, made by :mod:`flows._stage_tasks`) that
 calls the library, writes its outputs below the stage store (``ERTCHD_STORE``,
-content-addressed by the stage's inputs and the ``ertchd`` code digest) and returns a
+content-addressed by the stage's inputs and the digest of the ``ertchd`` code it uses) and returns a
 :class:`~flows._refs.FileRef`. Tasks are cached across runs by their store entry, found by the
 key of their inputs and source in the store's JSON index (:mod:`flows._cache`; Prefect's
-pickled result records are not used, so nothing read from the store is unpickled); the code
-digest is one of every task's inputs, so an edit in ``ertchd/`` invalidates the stages that
-depend on it, while a recomputed stage whose data is unchanged (only its Rerun recordings
+pickled result records are not used, so nothing read from the store is unpickled); the digest
+of the code a stage uses (its ``ertchd`` import closure, :mod:`flows._closure`) is one of its
+task's inputs, so an edit in ``ertchd/`` invalidates only the stages whose code it touches
+(and those after them), while a recomputed stage whose data is unchanged (only its Rerun recordings
 differ) leaves the stages after it cached. Runs sharing the store write each entry one at a
 time (:func:`~flows._store.claim_dir`): a second run waits and reuses the entry. A cached
 result whose file was deleted or changed is detected by its hash and recomputed.
@@ -31,7 +32,6 @@ table and the run folder as artifacts, and the flow's result persisted as JSON.
 
 from __future__ import annotations
 
-import datetime as _dt
 import functools
 import hashlib
 import time
@@ -44,13 +44,13 @@ from prefect import flow, get_run_logger
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
 from flows._address import store_address
 from flows._artifacts import _artifacts, _run_artifact
-from flows._checks import check_dask_address, check_store, check_workers
 from flows._object_store import shared_location
 from flows._outputs import publish_run
+from flows._preflight import Preflight, preflight
 from flows._refs import FileRef, library_digest
-from flows._rundir import RunLock, check_run_dir, open_run_dir
-from flows._running import _check_cluster, _in_parallel, _stage_pool, run_stage
-from flows._stage_tasks import store_root
+from flows._rundir import RunLock, open_run_dir
+from flows._running import _in_parallel, _stage_pool, run_stage
+from flows._stage_tasks import stage_code, store_root
 from flows._stages import (
     demonstrations,
     experiences,
@@ -66,17 +66,18 @@ CHANNELS = ("mocap", "rgb")
 
 
 # ----------------------------------------------------------------------------------- the flow
-UNTIL = ("experiences", "report")
-"""Where a run may stop: after the experience databases, or at the end (trials, report, plans)."""
-
-
 @flow(name="ertchd-pipeline", log_prints=True, persist_result=True, result_serializer="json",
       result_storage=store_root() / "prefect" / "flow-results")
 def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | None = None,
              dask_address: str | None = None, workers: int = 2, demos: str | None = None,
              tracker: str = "marker", until: str = "report",
-             scenes: list[str] | None = None) -> dict[str, Any]:
+             scenes: list[str] | None = None, yes: bool = False,
+             checked: Preflight | None = None) -> dict[str, Any]:
     """The whole pipeline, on the built-in demonstrations or on your own.
+
+    Every input is checked before the first stage, once (:func:`flows._preflight.preflight`):
+    by ``ertchd run`` before Prefect starts, which passes what it checked as ``checked``; or
+    here, from the other parameters, for a served run or a call from Python.
 
     Parameters
     ----------
@@ -106,68 +107,47 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
         Scene files of your own (``datasets/README.md``, "Your own scene"), each replacing the
         nominal scene of the task it names; condition-1 scenes are drawn around it.  Checked
         (PyBullet, IK) before the first stage.
+    yes : bool
+        Run a profile whose worst case on the local workers is past a day.
+    checked : flows._preflight.Preflight, optional
+        The run's inputs as :func:`~flows._preflight.preflight` checked them; when given, the
+        parameters above are not used and nothing is checked again.
 
     Raises
     ------
     flows._rundir.RunFolderError
-        Before the first stage: bad ``workers``, unreachable ``dask_address``, unwritable
-        store or run folder, a folder of another run or with other files, a folder in use.
+        Before the first stage: a bad profile, seed or ``workers``, a run past a day without
+        ``yes``, an unreachable ``dask_address`` or a worker of its cluster that lacks
+        something, an unwritable store or run folder, a folder of another run or with other
+        files, a folder in use.
     ertchd.demo.UserDemoError
         Before the first stage: every problem of ``demos``, one line each.
     ertchd.world.SceneSpecError
         Before the first stage: a scene file that is malformed, of a task not in the profile,
         or that the robot cannot work in (one line naming the file and the reason).
     """
-    from ertchd.bench import get_profile
+    if checked is None:
+        from flows._dask import run_api_url
 
-    prof = get_profile(profile)
-    check_workers(workers, dask_address)
-    if until not in UNTIL:
-        raise ValueError(f"until={until!r}: choose one of {', '.join(UNTIL)}")
-    user = _scan_demos(demos, prof.tasks, tracker)
-    scene_texts = load_scenes(scenes, prof.tasks)
-    check_store(store_address())
-    if dask_address:
-        check_dask_address(dask_address)
-        _check_cluster(dask_address, log=None)  # before the first stage (a served run has no CLI check)
-    run_dir = Path(out or Path("runs") / f"{prof.name}-{_dt.datetime.now():%Y%m%d-%H%M%S}").absolute()
-    check_run_dir(run_dir, prof.to_dict(), seed)
-    with RunLock(run_dir):
-        run_dir = open_run_dir(run_dir, prof.to_dict(), seed)
-        return _pipeline_body(prof, seed, run_dir, dask_address, workers, user, until, scene_texts)
+        # The run's own Prefect API is known here: the cluster probe checks the workers reach it.
+        checked = preflight(profile, seed=seed, out=out, until=until, demos=demos, tracker=tracker,
+                            scenes=scenes, workers=workers, dask_address=dask_address,
+                            store=store_address(), yes=yes, api=run_api_url(),
+                            log=get_run_logger().info)
+    prof, seed = checked.profile, checked.seed
+    with RunLock(checked.run_dir):
+        run_dir = open_run_dir(checked.run_dir, prof.to_dict(), seed)
+        return _pipeline_body(prof, seed, run_dir, checked.dask_address, checked.workers, checked.user,
+                              checked.until, checked.scenes)
 
 
-def load_scenes(scenes: list[str] | None, tasks: Any) -> dict[str, str]:
-    """Task name → checked scene JSON text of each of a user's scene files."""
-    from ertchd.bench import user_scenes
-    from ertchd.tasks import load_scene_file
-    from ertchd.world import SceneSpecError
-
-    tdefs = [load_scene_file(f) for f in scenes or ()]
-    for f, tdef in zip(scenes or (), tdefs, strict=True):
-        if tdef.name not in tasks:
-            raise SceneSpecError(f"{f}: a scene of {tdef.name}, which this run does not include; add "
-                                 f"the task (--task {tdef.name}) or leave the scene out")
-    return user_scenes(tdefs)
-
-
-def _scan_demos(demos: str | None, tasks: Any, tracker: str) -> dict[str, Any] | None:
-    """The checked user demonstrations per task (None: the built-in ones)."""
-    if demos is None:
-        return None
-    from ertchd.demo import scan_user_demonstrations
-
-    found = scan_user_demonstrations(demos, list(tasks), tracker=tracker)
-    return {t: {"source": str(Path(demos).resolve()), "tracker": tracker, "fingerprint": d.fingerprint()}
-            for t, d in found.items()}
-
-
-def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: dict[str, Any] | None,
+def _stage_chains(prof: Any, seed: int, channels: list[str], user: dict[str, Any] | None,
                   scenes: dict[str, str], rrtc: bool) -> list[tuple[str, Callable[..., Any]]]:
     """The independent chains of stages, each a function of (runner, ids) that runs its stages
     one after another and returns ``(refs, states)``: demonstrations → feature → experiences per
     task and channel (a user's demonstrations are one channel, "user", standing in for both),
-    and with ``rrtc`` ERTC-RRTC's database per task."""
+    and with ``rrtc`` ERTC-RRTC's database per task.  Each stage's ``code`` argument is the
+    digest of the code it uses (:func:`~flows._stage_tasks.stage_code`)."""
 
     def human_chain(t: str, ch: str) -> Callable[..., Any]:
         def run(runner: Any, ids: dict[str, Any]) -> tuple[dict[str, FileRef], dict[str, str]]:
@@ -175,14 +155,16 @@ def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: di
             dl, fl, el = f"demonstrations/{t}-{ch}", f"feature/{t}-{ch}", f"experiences/{t}-{ch}"
             if user:
                 d = run_stage(states, dl, user_demonstrations, t, user[t]["source"], user[t]["tracker"],
-                              user[t]["fingerprint"], code, runner=runner, ids=ids)
+                              user[t]["fingerprint"], stage_code(user_demonstrations.name), runner=runner,
+                              ids=ids)
             else:
-                d = run_stage(states, dl, demonstrations, t, ch, prof.trials_per_target, seed, code,
-                              runner=runner, ids=ids)
-            f = run_stage(states, fl, feature, t, ch, d, code, scenes.get(t), runner=runner, ids=ids,
-                          upstream={"demos": ids.get(dl)})
-            e = run_stage(states, el, experiences, t, ch, f, prof.experiences, seed, code, scenes.get(t),
-                          runner=runner, ids=ids, upstream={"feature_ref": ids.get(fl)})
+                d = run_stage(states, dl, demonstrations, t, ch, prof.trials_per_target, seed,
+                              stage_code(demonstrations.name), runner=runner, ids=ids)
+            f = run_stage(states, fl, feature, t, ch, d, stage_code(feature.name), scenes.get(t),
+                          runner=runner, ids=ids, upstream={"demos": ids.get(dl)})
+            e = run_stage(states, el, experiences, t, ch, f, prof.experiences, seed,
+                          stage_code(experiences.name), scenes.get(t), runner=runner, ids=ids,
+                          upstream={"feature_ref": ids.get(fl)})
             return {dl: d, fl: f, el: e}, states
 
         return run
@@ -192,7 +174,8 @@ def _stage_chains(prof: Any, seed: int, code: str, channels: list[str], user: di
             states: dict[str, str] = {}
             label = f"rrtc-experiences/{t}"
             r = run_stage(states, label, rrtc_experiences, t, prof.rrtc_experiences, seed,
-                          prof.rrtc_time_limit, prof.rrtc_budget, code, scenes.get(t), runner=runner, ids=ids)
+                          prof.rrtc_time_limit, prof.rrtc_budget, stage_code(rrtc_experiences.name),
+                          scenes.get(t), runner=runner, ids=ids)
             return {label: r}, states
 
         return run
@@ -222,7 +205,7 @@ def _run_chains(chains: list[tuple[str, Callable[..., Any]]], runner: Any, refs:
         states.update(st)
 
 
-def _run_stages(prof: Any, seed: int, code: str, channels: list[str], user: dict[str, Any] | None,
+def _run_stages(prof: Any, seed: int, channels: list[str], user: dict[str, Any] | None,
                 scenes: dict[str, str], until: str, workers: int,
                 runner: Any) -> tuple[dict[str, FileRef], dict[str, str]]:
     """Every stage before the trials (:func:`_stage_chains`), chain by chain on ``runner``.
@@ -238,7 +221,7 @@ def _run_stages(prof: Any, seed: int, code: str, channels: list[str], user: dict
     states: dict[str, str] = {}
     log = get_run_logger()
     t0 = time.perf_counter()
-    chains = _stage_chains(prof, seed, code, channels, user, scenes,
+    chains = _stage_chains(prof, seed, channels, user, scenes,
                            rrtc=until != "experiences" and "ERTC-RRTC" in prof.planners)
     log.info("stages: %d chains on %d processes", len(chains), workers)
     # ERTC-RRTC's builds have a wall-time budget (rrtc_budget): beside the CPU-heavy RGB
@@ -278,9 +261,11 @@ def _trial_context(prof: Any, seed: int, channels: list[str], refs: dict[str, Fi
 def _report_meta(prof: Any, seed: int, code: str, n_trials: int, user: dict[str, Any] | None,
                  scenes: dict[str, str]) -> dict[str, Any]:
     """The run's metadata for the report (its "Run" list) and the report stage's key: profile,
-    seed, code digest, number of trials (``n_trials``, the key the report's "Run" list shows as
-    "trials"), the ``--demos`` folder (``demos_folder``) and the digests of a user's
-    demonstrations and scenes (keys of the report stage; the report names the folder and tasks)."""
+    seed, the whole library's digest (``code``: the report's "code" line names the ertchd that
+    ran when there is no git commit, so the report follows any edit), number of trials
+    (``n_trials``, the key the report's "Run" list shows as "trials"), the ``--demos`` folder
+    (``demos_folder``) and the digests of a user's demonstrations and scenes (keys of the
+    report stage; the report names the folder and tasks)."""
     meta = {"profile": prof.to_dict(), "seed": seed, "code": code, "n_trials": n_trials}
     if user:
         meta["demos_folder"] = next(iter(user.values()))["source"]
@@ -308,7 +293,7 @@ def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | 
     channels = sorted({CHANNEL_OF_CONDITION[c] for c in prof.conditions})
     scenes = scenes or {}
     log = get_run_logger()
-    refs, states = _run_stages(prof, seed, code, channels, user, scenes, until, workers, runner)
+    refs, states = _run_stages(prof, seed, channels, user, scenes, until, workers, runner)
     if until == "experiences":
         publish_run(run_dir, refs, states)
         result = {"run_dir": str(run_dir), "report": None, "stages": states}
@@ -321,9 +306,10 @@ def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | 
     meta = _report_meta(prof, seed, code, len(specs), user, scenes)
     states["trials"] = f"{ran} run"
     rep, plans = _in_parallel([
-        functools.partial(run_stage, states, "report", report, trials_ref, meta, code, runner=runner),
-        functools.partial(run_stage, states, "plans", plan_recordings, list(prof.tasks), context, seed, code,
-                          runner=runner)])
+        functools.partial(run_stage, states, "report", report, trials_ref, meta, stage_code(report.name),
+                          runner=runner),
+        functools.partial(run_stage, states, "plans", plan_recordings, list(prof.tasks), context, seed,
+                          stage_code(plan_recordings.name), runner=runner)])
     refs["trials"], refs["report"], refs["plans"] = trials_ref, rep, plans
     publish_run(run_dir, refs, states)
     result = {"run_dir": str(run_dir), "report": str(run_dir / "report" / "report.md"), "stages": states}
