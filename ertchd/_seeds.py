@@ -17,6 +17,10 @@ same distribution, as the paper asks for ERTC-RRTC's training problems).  Names 
 ``problems/validation``
     Fresh condition-1 problems for checks outside the benchmark (``benchmarks/prior_ablation.py``:
     does the human prior help?), so that no setting is chosen on the benchmark's own draws.
+``paths/simplify``
+    The path simplifier's random choices (``ertchd.planners.PathSimplifier``) after a solve,
+    rooted at the planner's seed (a trial's seed, ``ertchd plan --seed``): the same seed gives
+    the same simplified path, and its draws are not the planner's.
 
 Trials keep their own derivation (``ertchd.bench.trial_seed``: root + task, condition, problem,
 repeat); demonstrations draw from the root seed in ``ertchd.demo``.
@@ -31,7 +35,7 @@ import numpy as np
 __all__ = ["STREAMS", "stream_generator", "stream_seed", "stream_sequence"]
 
 STREAMS = ("problems/benchmark", "problems/rrtc-training", "planner/rrtc-training",
-           "experiences/draws", "problems/validation")
+           "experiences/draws", "problems/validation", "paths/simplify")
 """The known stream names (a typo must not silently create a new stream)."""
 
 

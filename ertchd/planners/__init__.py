@@ -1,4 +1,5 @@
-"""Planning core: joint space, problems/results, RRT-Connect, ERTC, GMR-RRT and OMPL peers.
+"""Planning core: joint space, problems/results, RRT-Connect, ERTC, GMR-RRT and OMPL peers, and
+the path simplifier (`PathSimplifier`, OMPL's shortcutting and smoothing of a solved path).
 
 Planners only see two checker protocols (`StateValidityChecker.is_valid`,
 `MotionValidator.check_motion`, in `._protocols`), and an optional third
@@ -26,7 +27,15 @@ from ._ertc import ERTC, LINE_WAYPOINTS, line_experience, map_experience, select
 from ._gmr import GaussianMixtureRegression
 from ._gmrrrt import GMRRRT
 from ._ompl import OMPL_STATUS_MAP, OMPLPlanner
-from ._problem import ExperienceSet, PlanResult, PlanStatus, Problem, check_time_limit, path_length
+from ._problem import (
+    ExperienceSet,
+    PlanResult,
+    PlanStatus,
+    Problem,
+    check_time_limit,
+    joint_travel,
+    path_length,
+)
 from ._protocols import (
     ChainValidator,
     CheckCounts,
@@ -35,6 +44,7 @@ from ._protocols import (
     StateValidityChecker,
 )
 from ._rrtconnect import RRTConnect, default_range
+from ._simplify import PathSimplifier, SimplifyResult, SimplifySettings
 from ._space import JointSpace
 from ._validate import PathValidation, validate_path
 
@@ -52,15 +62,19 @@ __all__ = [
     "OMPLPlanner",
     "OMPL_STATUS_MAP",
     "Outcome",
+    "PathSimplifier",
     "PathValidation",
     "PlanResult",
     "PlanStatus",
     "Planner",
     "Problem",
     "RRTConnect",
+    "SimplifyResult",
+    "SimplifySettings",
     "StateValidityChecker",
     "check_time_limit",
     "default_range",
+    "joint_travel",
     "line_experience",
     "map_experience",
     "path_length",

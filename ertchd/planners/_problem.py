@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 from ._protocols import CheckCounts, MotionValidator, StateValidityChecker
 from ._space import JointSpace
 
-__all__ = ["ExperienceSet", "PlanResult", "PlanStatus", "Problem", "check_time_limit", "path_length"]
+__all__ = ["ExperienceSet", "PlanResult", "PlanStatus", "Problem", "check_time_limit", "joint_travel",
+           "path_length"]
 
 
 def path_length(path: Any) -> float | None:
@@ -28,6 +29,17 @@ def path_length(path: Any) -> float | None:
     if p.ndim != 2 or p.shape[0] == 0:
         return None
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def joint_travel(path: Any) -> NDArray[np.float64] | None:
+    """Joint travel of ``path`` (k, n): ``sum_k |q[k+1, j] - q[k, j]|`` per joint, shape (n,),
+    in rad (what each motor turns in all); None without a path."""
+    if path is None:
+        return None
+    p = np.asarray(path, dtype=float)
+    if p.ndim != 2 or p.shape[0] == 0:
+        return None
+    return np.abs(np.diff(p, axis=0)).sum(axis=0)
 
 
 @dataclass
