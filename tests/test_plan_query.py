@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 import polars as pl
 import pytest
+from numpy.testing import assert_allclose, assert_array_equal
 from typer.testing import CliRunner
 
 from ertchd.bench import EXIT_CODES, PlanQueryError, plan_query
@@ -60,7 +61,8 @@ def test_solved_query_writes_path_verdict_and_recordings(box, tmp_path):
     res = _plan(box, out, "--seed", "0")
     assert res.exit_code == 0, res.output
     assert "re-check passed" in res.output
-    assert sorted(f.name for f in out.iterdir()) == ["path.parquet", "plan.json", "plan.mcap", "plan.rrd"]
+    assert sorted(f.name for f in out.iterdir()) == ["path.parquet", "plan.json", "plan.mcap", "plan.rrd",
+                                                     "raw_path.parquet"]
     assert not list(tmp_path.glob(".q.*")), "the temporary folder was renamed, not left behind"
     rec = json.loads((out / "plan.json").read_text())
     p = box["problem"]
@@ -82,8 +84,76 @@ def test_solved_query_writes_path_verdict_and_recordings(box, tmp_path):
 
     with open(out / "plan.mcap", "rb") as f:
         topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
-    assert "/plan/path" in topics
+    assert {"/plan/path", "/plan/raw_path"} <= topics
     assert (out / "plan.rrd").stat().st_size > 10_000
+
+
+def _joints(file):
+    return pl.read_parquet(file).select([f"q{j}" for j in range(1, 7)]).to_numpy()
+
+
+def test_the_plan_is_simplified_rechecked_and_both_lengths_shown(box, tmp_path):
+    """Issue 24 item 4: `ertchd plan` writes the simplified path (shorter, the same start and
+    goal exactly, passing the independent auditor), keeps the planner's beside it, and shows
+    raw and simplified length and joint travel side by side; `--no-simplify` keeps the raw
+    path (the planner's, the same search for the same seed)."""
+    from ertchd.planners import joint_travel, path_length
+    from ertchd.world import PathAuditor
+
+    out = tmp_path / "q"
+    res = _plan(box, out, "--seed", "1")
+    assert res.exit_code == 0, res.output
+    rec = json.loads((out / "plan.json").read_text())
+    path, raw = _joints(out / "path.parquet"), _joints(out / "raw_path.parquet")
+    simp = rec["simplification"]
+    assert simp["simplified"] and simp["audit_valid"] is True and rec["path"]["simplified"]
+    assert path_length(path) < path_length(raw)
+    assert_allclose([rec["path"]["length_rad"], rec["raw_path"]["length_rad"]],
+                    [path_length(path), path_length(raw)], rtol=1e-12)
+    assert_allclose(rec["path"]["joint_travel_rad"], joint_travel(path).sum(), rtol=1e-12)
+    assert_allclose(simp["candidate"]["joint_travel_per_joint_rad"], joint_travel(path), rtol=1e-12)
+    p = box["problem"]
+    assert_array_equal(path[0], raw[0])
+    assert_array_equal(path[-1], raw[-1])
+    assert_allclose(path[0], p.start, atol=1e-12)
+    assert_allclose(path[-1], p.goal, atol=1e-12)
+    with PathAuditor(p.scene) as auditor:
+        assert auditor.audit(path) == (True, -1)
+    # the output: a table of raw against simplified
+    lines = res.output.splitlines()
+    head = next(i for i, line in enumerate(lines) if line.split() == ["raw", "simplified"])
+    table = {line[:21].strip(): line[21:].split() for line in lines[head + 1:head + 4]}
+    assert table["waypoints"] == [str(len(raw)), str(len(path))]
+    assert table["length (rad)"] == [f"{path_length(raw):.2f}", f"{path_length(path):.2f}"]
+    assert table["joint travel (rad)"] == [f"{joint_travel(raw).sum():.2f}",
+                                           f"{joint_travel(path).sum():.2f}"]
+    assert "its independent re-check passed" in res.output
+    # the same query and seed without simplification: the planner's path
+    res = _plan(box, tmp_path / "r", "--seed", "1", "--no-simplify")
+    assert res.exit_code == 0, res.output
+    rec = json.loads((tmp_path / "r" / "plan.json").read_text())
+    assert rec["simplify"] is False and rec["simplification"] is None and not rec["path"]["simplified"]
+    assert not (tmp_path / "r" / "raw_path.parquet").exists()
+    assert_array_equal(_joints(tmp_path / "r" / "path.parquet"), raw)
+    assert f"path (--no-simplify): {len(raw)} waypoints, length {path_length(raw):.2f} rad" in res.output
+
+
+def test_a_simplified_path_that_fails_the_recheck_is_not_used(box, tmp_path, monkeypatch):
+    """The simplifier checks with the planning World; when the auditor refuses its path, the
+    planner's path is written (the query is still solved: its path passed)."""
+    from ertchd.planners import _simplify, _validate
+
+    real = _validate.validate_path
+    monkeypatch.setattr(_simplify, "validate_path",
+                        lambda *a, **k: replace(real(*a, **k), valid=False, message="refused"))
+    out = tmp_path / "q"
+    res = _plan(box, out, "--seed", "1")
+    assert res.exit_code == 0, res.output
+    rec = json.loads((out / "plan.json").read_text())
+    assert rec["simplification"]["audit_valid"] is False and not rec["path"]["simplified"]
+    assert rec["path"] == {**rec["raw_path"], "simplified": False}
+    assert not (out / "raw_path.parquet").exists()
+    assert "failed the independent re-check (refused): not used" in res.output
 
 
 def test_goal_pose_is_solved_by_ik_in_the_problems_family(box, tmp_path):

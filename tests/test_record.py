@@ -446,6 +446,32 @@ def test_plan_recording_robot_follows_the_path(tmp_path, scene, path):
     assert any(e.endswith("/overrides/world/tree/visualizers") for e in bp)  # trees start hidden
 
 
+def test_a_simplified_plan_is_animated_densely_beside_the_raw_path(tmp_path, scene, path):
+    """A simplified path has few, far-apart waypoints: the robot moves along its straight
+    joint-space segments in steps of at most ``max_step``; the raw path is a grey trace."""
+    from ertchd.record._stages import densify_path
+    from ertchd.robot import fk
+
+    short = path[[0, -1]]
+    dense = densify_path(short, 0.05)
+    np.testing.assert_array_equal(dense[[0, -1]], short)
+    assert np.abs(np.diff(dense, axis=0)).max() <= 0.05 + 1e-12
+    np.testing.assert_allclose(np.diff(dense, axis=0), np.diff(dense, axis=0)[:1].repeat(len(dense) - 1, 0),
+                               atol=1e-12)  # equal steps on the straight segment
+    rrd, mcap = R.write_plan_recording(scene, short, tmp_path, "p", "plan_s", raw_path=path,
+                                       max_step=0.05)
+    data = rrd_static(rrd)
+    np.testing.assert_allclose(data["/world/robot/tcp_path"]["LineStrips3D:strips"][0],
+                               fk(dense)[:, :3, 3], atol=1e-6)
+    np.testing.assert_allclose(data["/world/raw_path/all"]["LineStrips3D:strips"][0],
+                               fk(densify_path(path, 0.05))[:, :3, 3], atol=1e-6)
+    from mcap.reader import make_reader
+
+    with open(mcap, "rb") as f:
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert {"/plan/path", "/plan/raw_path"} <= topics
+
+
 def test_scene_shapes_where_the_spec_says(tmp_path, scene):
     target = tmp_path / "scene.rrd"
     with R.open_recording(R.stage_app_id("planning"), "s", target) as rec:

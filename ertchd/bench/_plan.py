@@ -2,10 +2,14 @@
 
 Given a scene (a user's scene file or a built-in task's nominal scene), a start configuration
 and a goal (a configuration or a TCP pose), one planner plans once and the path is re-checked
-by the independent :class:`~ertchd.world.PathAuditor`.  Everything that can be checked before
-planning is (the planner's name and inputs, the scene, start/goal in range and collision-free,
-the goal pose's IK, the database's task and source, the output folder); a refusal is a
-:class:`PlanQueryError` with one line naming the value and the fix, and writes nothing.
+by the independent :class:`~ertchd.world.PathAuditor`; a path that passed is then simplified
+(:class:`~ertchd.planners.PathSimplifier`: OMPL's shortcutting and smoothing, with the planning
+World's checks) and the simplified path is re-checked by the same auditor; it replaces the raw
+path only when it passed (``simplify=False``, ``--no-simplify``: the raw path).  Everything
+that can be checked before planning is (the planner's name and inputs, the scene, start/goal
+in range and collision-free, the goal pose's IK, the database's task and source, the output
+folder); a refusal is a :class:`PlanQueryError` with one line naming the value and the fix,
+and writes nothing.
 
 The output folder holds, written into a temporary sibling folder and renamed at the end (so a
 failure leaves no half-written folder):
@@ -14,12 +18,18 @@ failure leaves no half-written folder):
     status, exit code, planner, scene, start/goal (and the goal pose with its IK branch),
     time limit, seed, planning time, the planner's checker calls and the planning World's
     state/motion checks, tree sizes, the auditor's verdict (invalid waypoints and segments),
-    the database's path, SHA-256 and size, the experience ERTC used.
+    the database's path, SHA-256 and size, the experience ERTC used; ``path`` (the path
+    written: waypoints, length, joint travel, whether it is the simplified one), ``raw_path``
+    (the planner's) and ``simplification`` (its lengths and travels side by side, the audit's
+    verdict, rounds, checks, seconds; None without a simplification).
 ``path.parquet``
-    the joint path (polars; ``waypoint``, ``q1`` … ``q6`` in rad), when there is one.
+    the joint path to run (polars; ``waypoint``, ``q1`` … ``q6`` in rad), when there is one:
+    the simplified path when it passed the re-check, else the planner's.
+``raw_path.parquet``
+    the planner's own path, when the simplified one replaced it.
 ``plan.rrd``, ``plan.mcap``
-    the robot moving along the path in the scene with the mapped experience and the search
-    trees (:func:`ertchd.record.write_plan_recording`), when there is a path.
+    the robot moving along the path in the scene with the raw path, the mapped experience
+    and the search trees (:func:`ertchd.record.write_plan_recording`), when there is a path.
 
 Exit codes (:data:`EXIT_CODES`): 0 a path that passed the re-check, 3 no path within the time
 limit (``plan.json`` only), 4 a path that failed the re-check, 2 bad input.
@@ -38,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from ertchd._io import file_digest, replace_folder
+from ertchd._seeds import stream_generator
 from ertchd.bench._execute import TrialContext
 from ertchd.bench._profiles import PLANNERS
 from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError, QueryExperiences, load_gmr
@@ -46,10 +57,14 @@ from ertchd.planners import (
     GMRRRT,
     JointSpace,
     OMPLPlanner,
+    PathSimplifier,
     PlanStatus,
     Problem,
     RRTConnect,
+    SimplifySettings,
     check_time_limit,
+    joint_travel,
+    path_length,
 )
 from ertchd.record import to_jsonable, write_plan_recording
 from ertchd.robot import JOINT_LIMITS, branch_labels, ik_batch, pose_from_position_pitch_yaw
@@ -66,6 +81,9 @@ from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
 
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
+RECORDING_STEP = 0.02
+"""Largest joint change (rad) between two frames of a plan recording's robot
+(:func:`ertchd.record.write_plan_recording`'s ``max_step``)."""
 DATABASE_SOURCE = {"ERTC-HD": "human", "ERTC-HD-query": "human", "ERTC-RRTC": "rrtc"}
 #: The planners that take ``--gmr`` and the model file each expects (both in the same format):
 #: GMR-RRT's is fitted to the experiences (the paper), GMR-RRT-demos' to the demonstrations.
@@ -95,6 +113,8 @@ class PlanQueryResult:
     record : dict
         The content of ``plan.json``.
     path : ndarray, shape (k, 6), or None
+        The path to run: the simplified one when it passed the re-check, else the planner's.
+    raw_path : ndarray, shape (k, 6), or None
         The planner's path.
     notes : list of str
         Remarks for the user (ignored inputs, a goal outside the problems' IK family).
@@ -106,6 +126,7 @@ class PlanQueryResult:
     files: dict[str, Path]
     record: dict[str, Any]
     path: np.ndarray | None
+    raw_path: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
 
 
@@ -395,11 +416,13 @@ def _parse_endpoints(start: Any, goal: Any, goal_pose: Any
 
 def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
            q_goal: np.ndarray | None, pose5: np.ndarray | None, limit: float, seed: int,
-           fast_checker: bool, notes: list[str], cap: int | None = None
-           ) -> tuple[Any, np.ndarray, int | None, dict[str, int]]:
+           fast_checker: bool, notes: list[str], cap: int | None = None,
+           simplifier: PathSimplifier | None = None
+           ) -> tuple[Any, np.ndarray, int | None, dict[str, int], Any]:
     """Plan once in ``spec``: check start and goal (or solve the goal pose's IK) in the
     planning :class:`~ertchd.world.World`, then solve with the :class:`~ertchd.world.PathAuditor`
-    re-checking the path.
+    re-checking the path; simplify a path that passed with ``simplifier`` (random choices from
+    the ``paths/simplify`` stream of ``seed``), the auditor re-checking the simplified path.
 
     Returns
     -------
@@ -412,6 +435,8 @@ def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
     counters : dict
         The planning World's state/motion checks during the solve (``states``, ``motions``,
         ``fast``, ``fallback``).
+    simplified : SimplifyResult or None
+        None without a simplifier or without a path that passed the re-check.
 
     Raises
     ------
@@ -434,9 +459,13 @@ def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
                               world, world, name=f"{task}/query", recheck_validity=auditor,
                               recheck_motion=auditor)
             res = planner.solve(problem, limit, seed, max_iterations=cap)
-        counters = {"states": world.counters.states, "motions": world.counters.motions,
-                    "fast": world.counters.fast, "fallback": world.counters.fallback}
-    return res, q_goal, goal_branch, counters
+            counters = {"states": world.counters.states, "motions": world.counters.motions,
+                        "fast": world.counters.fast, "fallback": world.counters.fallback}
+            simplified = None
+            if simplifier is not None and res.solved and res.path is not None and res.path_valid:
+                simplified = simplifier.simplify(problem, res.path,
+                                                 stream_generator(seed, "paths/simplify"))
+    return res, q_goal, goal_branch, counters, simplified
 
 
 def _auditor_record(res: Any) -> dict[str, Any] | None:
@@ -451,9 +480,19 @@ def _auditor_record(res: Any) -> dict[str, Any] | None:
             "seconds": res.info.get("validation_time")}
 
 
-def _write_outputs(out: Path, spec: SceneSpec, res: Any, record: dict[str, Any]) -> list[str]:
-    """Write ``plan.json`` and, with a path, ``path.parquet`` and the recordings into a
-    temporary sibling folder, then rename it onto ``out`` (removed again on any failure).
+def _write_path(path: np.ndarray, file: Path) -> None:
+    import polars as pl
+
+    pl.DataFrame({"waypoint": np.arange(len(path), dtype=np.int32),
+                  **{f"q{j + 1}": path[:, j] for j in range(6)}}).write_parquet(file)
+
+
+def _write_outputs(out: Path, spec: SceneSpec, res: Any, record: dict[str, Any],
+                   path: np.ndarray | None = None, raw_path: np.ndarray | None = None) -> list[str]:
+    """Write ``plan.json`` and, with a path, ``path.parquet`` (``path``, default the planner's),
+    ``raw_path.parquet`` (``raw_path``: the planner's path when ``path`` is its simplification)
+    and the recordings into a temporary sibling folder, then rename it onto ``out`` (removed
+    again on any failure).
 
     Returns
     -------
@@ -466,16 +505,16 @@ def _write_outputs(out: Path, spec: SceneSpec, res: Any, record: dict[str, Any])
         shutil.rmtree(tmp)
     try:
         tmp.mkdir()
-        if res.path is not None:
-            import polars as pl
-
+        if path is None and res.path is not None:
             path = np.asarray(res.path, dtype=float)
-            pl.DataFrame({"waypoint": np.arange(len(path), dtype=np.int32),
-                          **{f"q{j + 1}": path[:, j] for j in range(6)}}).write_parquet(
-                tmp / "path.parquet")
+        if path is not None:
+            _write_path(path, tmp / "path.parquet")
+            if raw_path is not None:
+                _write_path(raw_path, tmp / "raw_path.parquet")
             write_plan_recording(spec, path, tmp, f"plan-{spec.name.replace('/', '-')}", "plan",
                                  experience=res.info.get("mapped_experience"),
-                                 trees=res.info.get("trees", ()))
+                                 trees=res.info.get("trees", ()), raw_path=raw_path,
+                                 max_step=RECORDING_STEP)
         (tmp / "plan.json").write_text(json.dumps(to_jsonable(record), indent=1) + "\n")
         names = sorted(f.name for f in tmp.iterdir())
         replace_folder(tmp, out)
@@ -489,14 +528,18 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
                goal_pose: Any = None, target: int = 0, database: Any = None, gmr: Any = None,
                planner: str = "ERTC-HD", time_limit: float | None = None, seed: int = 0,
                force: bool = False, fast_checker: bool = True,
-               max_iterations: int | None = None) -> PlanQueryResult:
+               max_iterations: int | None = None, simplify: bool = True,
+               simplify_settings: SimplifySettings | None = None) -> PlanQueryResult:
     """Plan once from ``start`` to ``goal`` (or ``goal_pose``) in a scene; write the outputs.
 
     Steps: check every input (below), build the scene's :class:`~ertchd.world.World` (the
     planning checker) and :class:`~ertchd.world.PathAuditor`, solve the goal pose's IK if
     given, plan once with ``planner`` within ``time_limit``, re-check a returned path with the
-    auditor, write ``plan.json`` (always), ``path.parquet`` and the recordings (with a path)
-    into a temporary folder beside ``out`` and rename it onto ``out``.
+    auditor, simplify a path that passed and re-check the simplified path with the auditor (it
+    replaces the raw path only when it passed), write ``plan.json`` (always), ``path.parquet``
+    and the recordings (with a path) into a temporary folder beside ``out`` and rename it onto
+    ``out``.  The exit code is the raw path's: the simplification never turns a solved query
+    into a failed one, nor a failed one into a solved one.
 
     Parameters
     ----------
@@ -536,6 +579,10 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     max_iterations : int, optional
         Also stop after this many iterations (ERTC-HD, ERTC-line, ERTC-RRTC, GMR-RRT,
         GMR-RRT-demos, RRT-Connect): with it the same seed makes the same search on any machine.
+    simplify : bool
+        Simplify a path that passed the re-check (default); False keeps the planner's path.
+    simplify_settings : SimplifySettings, optional
+        The simplifier's bounds (default: ``SimplifySettings()``, at most 10 rounds and 5 s).
 
     Returns
     -------
@@ -561,14 +608,18 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     q_start, q_goal, pose5 = _parse_endpoints(start, goal, goal_pose)
 
     spec = tdef.build(target)
-    res, q_goal, goal_branch, counters = _solve(spec, tdef.name, planner_obj, q_start, q_goal,
-                                                pose5, limit, int(seed), fast_checker, notes, cap)
+    simplifier = PathSimplifier(simplify_settings) if simplify else None
+    res, q_goal, goal_branch, counters, simp = _solve(spec, tdef.name, planner_obj, q_start,
+                                                      q_goal, pose5, limit, int(seed),
+                                                      fast_checker, notes, cap, simplifier)
     if res.status is PlanStatus.INVALID_INPUT:  # the checks above should have caught it
         raise PlanQueryError(f"{planner}: {res.message}")
     if res.solved and res.path is not None:
         status = "solved" if res.path_valid else "recheck_failed"
     else:
         status = "no_path"
+    raw = None if res.path is None else np.asarray(res.path, dtype=float)
+    path = simp.path if simp is not None else raw
     scene_file = (str(scene) if tdef.scene is not None and isinstance(scene, str | os.PathLike)
                   else None)
     record: dict[str, Any] = {
@@ -585,8 +636,15 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         "checks": {"planner_states": res.checks.states, "planner_motions": res.checks.motions,
                    "total": res.checks.total, "world": counters},
         "tree_sizes": list(res.tree_sizes), "iterations": res.iterations,
-        "path": None if res.path is None else {
-            "waypoints": len(res.path), "length_rad": res.path_length},
+        "path": None if path is None else {
+            "waypoints": len(path), "length_rad": path_length(path),
+            "joint_travel_rad": float(joint_travel(path).sum()),
+            "simplified": bool(simp is not None and simp.simplified)},
+        "raw_path": None if res.path is None else {
+            "waypoints": len(res.path), "length_rad": res.path_length,
+            "joint_travel_rad": float(joint_travel(res.path).sum())},
+        "simplify": bool(simplify),
+        "simplification": None if simp is None else simp.summary(),
         "auditor": _auditor_record(res),
         "database": source,
         "experience": {k: res.info[k] for k in ("experience_index", "experience_reversed",
@@ -594,7 +652,7 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
                        if k in res.info} or None,
         "notes": notes,
     }
-    names = _write_outputs(out, spec, res, record)
+    names = _write_outputs(out, spec, res, record, path,
+                           raw if simp is not None and simp.simplified else None)
     files = {n: out / n for n in names}
-    return PlanQueryResult(status, EXIT_CODES[status], out, files, record,
-                           None if res.path is None else np.asarray(res.path), notes)
+    return PlanQueryResult(status, EXIT_CODES[status], out, files, record, path, raw, notes)

@@ -77,9 +77,15 @@ def plan(
     max_iterations: Annotated[int | None, typer.Option(
         help="Also stop after this many iterations (not the OMPL planners): the same search on "
              "any machine.")] = None,
+    simplify: Annotated[bool, typer.Option(
+        "--simplify/--no-simplify",
+        help="Shorten and smooth a path that passed the re-check (OMPL's shortcutting and "
+             "B-spline smoothing), re-check the result and keep it only if it passes; "
+             "--no-simplify keeps the planner's path.")] = True,
     force: Annotated[bool, typer.Option("--force", help="Replace a non-empty --out.")] = False,
 ) -> None:
-    """Plan one query in your own cell; the path is re-checked independently.
+    """Plan one query in your own cell; the path is re-checked independently, then simplified
+    and the simplified path re-checked too.
 
     Exit code 0: a path that passed the independent dense re-check; 3: no path within the
     time limit (plan.json written); 4: a path that failed the re-check; 2: bad input.
@@ -89,7 +95,7 @@ def plan(
     try:
         res = plan_query(scene, start, goal, out=out, goal_pose=goal_pose, target=target,
                          database=database, gmr=gmr, planner=planner, time_limit=time_limit,
-                         seed=seed, force=force, max_iterations=max_iterations)
+                         seed=seed, force=force, max_iterations=max_iterations, simplify=simplify)
     except PlanQueryError as exc:
         raise CliError(str(exc)) from None
     except OSError as exc:
@@ -99,9 +105,11 @@ def plan(
     rec = res.record
     written = ", ".join(sorted(res.files))
     if res.status == "solved":
-        typer.echo(f"{rec['planner']}: path of {rec['path']['waypoints']} waypoints in "
+        typer.echo(f"{rec['planner']}: path of {rec['raw_path']['waypoints']} waypoints in "
                    f"{rec['planning_time_s']:.2f} s ({rec['checks']['total']} checker calls); "
                    "the independent re-check passed")
+        for line in path_lines(rec):
+            typer.echo(line)
         typer.echo(f"written to {out}: {written}")
         return
     if res.status == "no_path":
@@ -117,3 +125,29 @@ def plan(
                    f"it; written to {out}: {written}", err=True)
     raise typer.Exit(res.exit_code)
 
+
+
+def path_lines(rec: dict) -> list[str]:
+    """The raw and the simplified path side by side (waypoints, length, joint travel) and what
+    the simplification did, from a ``plan.json`` record."""
+    raw, simp = rec["raw_path"], rec.get("simplification")
+    if simp is None:
+        why = "--no-simplify" if not rec.get("simplify", True) else "not simplified"
+        return [f"path ({why}): {raw['waypoints']} waypoints, length {raw['length_rad']:.2f} rad, "
+                f"joint travel {raw['joint_travel_rad']:.2f} rad"]
+    new = simp["candidate"]
+    rows = [("", "raw", "simplified"),
+            ("waypoints", f"{raw['waypoints']}", f"{new['waypoints']}"),
+            ("length (rad)", f"{raw['length_rad']:.2f}", f"{new['length_rad']:.2f}"),
+            ("joint travel (rad)", f"{raw['joint_travel_rad']:.2f}", f"{new['joint_travel_rad']:.2f}")]
+    lines = [f"  {a:<19}{b:>8}{c:>12}" for a, b, c in rows]
+    if simp["simplified"]:
+        verdict = (f"simplified in {simp['seconds']:.2f} s ({simp['rounds']} rounds); its "
+                   "independent re-check passed\npath.parquet: the simplified path; "
+                   "raw_path.parquet: the planner's")
+    elif simp["audit_valid"] is False:
+        verdict = (f"the simplified path failed the independent re-check ({simp['audit_message']}): "
+                   "not used; path.parquet holds the planner's path")
+    else:
+        verdict = "no shorter path found; path.parquet holds the planner's path"
+    return ["path (joint travel: the sum over the joints of how far each turns):", *lines, verdict]

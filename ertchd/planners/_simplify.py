@@ -121,17 +121,20 @@ class SimplifyResult:
     message: str
 
     def summary(self) -> dict[str, object]:
-        """Plain numbers for a record: lengths, travels (total and per joint), waypoints,
-        whether the simplified path is used, the audit's verdict, rounds, checks and times."""
+        """Plain numbers for a record: the raw path's and the candidate's waypoints, length and
+        joint travel (total and per joint) side by side, whether the candidate is used
+        (``simplified``), the audit's verdict, rounds, checks and times."""
+
+        def measures(p: NDArray[np.float64]) -> dict[str, object]:
+            travel = joint_travel(p)
+            return {"waypoints": len(p), "length_rad": path_length(p),
+                    "joint_travel_rad": float(travel.sum()),
+                    "joint_travel_per_joint_rad": [float(x) for x in travel]}
+
         return {
             "simplified": self.simplified,
-            "raw": {"waypoints": len(self.raw_path), "length_rad": self.raw_length,
-                    "joint_travel_rad": float(self.raw_travel.sum()),
-                    "joint_travel_per_joint_rad": [float(x) for x in self.raw_travel]},
-            "simplified_path": {"waypoints": len(self.path), "length_rad": self.length,
-                                "joint_travel_rad": float(self.travel.sum()),
-                                "joint_travel_per_joint_rad": [float(x) for x in self.travel]},
-            "candidate_length_rad": path_length(self.candidate),
+            "raw": measures(self.raw_path),
+            "candidate": measures(self.candidate),
             "audit_valid": None if self.audit is None else bool(self.audit.valid),
             "audit_message": None if self.audit is None else self.audit.message,
             "rounds": self.rounds, "stopped": self.stopped,

@@ -136,11 +136,12 @@ def experiences_blueprint() -> rrb.Blueprint:
 
 
 def planning_blueprint() -> rrb.Blueprint:
-    """The robot along the planned path (red) in the scene and the experience it came from
-    (green); timeline ``waypoint`` (playing), and its joint angles. The search trees
-    (``world/tree``, hundreds of edges across the workspace) start hidden."""
+    """The robot along the planned path (red; the simplified path when there is one, the
+    planner's raw path grey beside it) in the scene and the experience it came from (green);
+    timeline ``waypoint`` (playing), and its joint angles. The search trees (``world/tree``,
+    hundreds of edges across the workspace) start hidden."""
     return rrb.Blueprint(
-        rrb.Horizontal(_world_view("Plan (red) and its experience (green); trees hidden",
+        rrb.Horizontal(_world_view("Plan (red), raw path (grey), experience (green); trees hidden",
                                    hidden=["world/tree"]),
                        _joint_plot(), column_shares=[2, 1]),
         _robot_time_panel(),

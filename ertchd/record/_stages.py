@@ -147,19 +147,52 @@ def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Pat
     return rrd, mcap
 
 
+RAW_PATH_COLOR = (120, 120, 120, 200)
+"""The planner's raw path behind a simplified one (plan recordings): grey."""
+
+
+def densify_path(path: np.ndarray, max_step: float) -> np.ndarray:
+    """``path`` (k, 6) with each straight joint-space segment cut into equal parts so that no
+    joint moves more than ``max_step`` (rad) between two rows; the waypoints are kept, exactly."""
+    q = np.asarray(path, dtype=float)
+    if len(q) < 2:
+        return q.copy()
+    rows = [q[:1]]
+    for a, b in zip(q[:-1], q[1:], strict=True):
+        n = max(int(np.ceil(float(np.max(np.abs(b - a))) / max_step)), 1)
+        t = np.arange(1, n + 1)[:, None] / n
+        seg = a[None, :] + t * (b - a)[None, :]
+        seg[-1] = b
+        rows.append(seg)
+    return np.concatenate(rows)
+
+
 def write_plan_recording(scene_spec: Any, path: np.ndarray, out_dir: Path, recording_id: str,
                          name: str, experience: np.ndarray | None = None,
-                         trees: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> tuple[Path, Path]:
+                         trees: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+                         raw_path: np.ndarray | None = None,
+                         max_step: float | None = None) -> tuple[Path, Path]:
     """One planned path (k, 6) in its scene, with the experience it came from and the trees
-    (nodes (n, 6), parent index (n,)) drawn as TCP positions."""
+    (nodes (n, 6), parent index (n,)) drawn as TCP positions.
+
+    ``raw_path``: the planner's own path when ``path`` is its simplification, drawn as a grey
+    TCP trace (``world/raw_path``; MCAP ``/plan/raw_path``).  ``max_step``: the robot is
+    animated (and its TCP traced) along ``path`` interpolated so that no joint moves more than
+    this (rad) between two frames (`densify_path`; a simplified path has few, far-apart
+    waypoints); None: one frame per waypoint.  MCAP's ``/plan/path`` holds the waypoints."""
     rrd, mcap = _paths(out_dir, name)
+    shown = path if max_step is None else densify_path(path, max_step)
     with open_recording(stage_app_id("planning"), recording_id, rrd,
                         blueprint=blueprint_for("planning")) as rec, McapRecorder(mcap) as mc:
         log_scene(rec, scene_spec)
-        log_robot_path(rec, scene_spec, path)
+        log_robot_path(rec, scene_spec, shown)
         if experience is not None:
             log_experiences(rec, fk(experience)[None, :, :3, 3], entity="world/experience",
                             labels=["experience"], color=EXPERIENCE_COLOR, radius=0.003)
+        if raw_path is not None:
+            raw_shown = raw_path if max_step is None else densify_path(raw_path, max_step)
+            log_experiences(rec, fk(raw_shown)[None, :, :3, 3], entity="world/raw_path",
+                            labels=["raw path"], color=RAW_PATH_COLOR, radius=0.002)
         for k, (nodes, parents) in enumerate(trees):
             if len(nodes) < 2:
                 continue
@@ -168,6 +201,8 @@ def write_plan_recording(scene_spec: Any, path: np.ndarray, out_dir: Path, recor
             log_trees(rec, pos, edges, name=f"tree_{k}")
         mc.log_scene(scene_spec)
         mc.log_joint_path("/plan/path", path)
+        if raw_path is not None:
+            mc.log_joint_path("/plan/raw_path", raw_path)
         mc.log_tcp_frames(path)
     return rrd, mcap
 
