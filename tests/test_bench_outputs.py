@@ -42,7 +42,9 @@ def _measure(spec: TrialSpec) -> dict:
     rng = np.random.default_rng([spec.seed, PLANNERS.index(spec.planner)])
     base = {"hostname": "bench-host", "memory_mb": 100.0}
     if rng.random() < RATE[spec.planner]:
-        return base | {
+        valid = not (spec.planner == "GMR-RRT" and spec.repeat == 0)
+        simplified = {"simplified_length": 1.5, "simplified_valid": True, "simplify_time_s": 0.2}
+        return base | (simplified if valid else {}) | {
             "status": "EXACT",
             "time_s": float(rng.uniform(0.1, 0.5) * spec.time_limit),
             "state_checks": 1000,
@@ -52,7 +54,7 @@ def _measure(spec: TrialSpec) -> dict:
             "n_waypoints": 6,
             "tree_start": 10,
             "tree_goal": 9,
-            "path_valid": not (spec.planner == "GMR-RRT" and spec.repeat == 0),
+            "path_valid": valid,
         }
     return base | {
         "status": "TIMEOUT",
@@ -669,3 +671,24 @@ def test_sub_second_times_keep_two_significant_digits():
     md = markdown_report(summary(t), time_reduction(summary(t)), significance(t))
     (row,) = [ln for ln in md.splitlines() if ln.startswith("| box_place | cond. 1 | ERTC-HD |")]
     assert "| 0.0040 s ± 0.00 s | 0.0040 s ± 0.00 s | 0.0040 s [0.0040 s, 0.0040 s] |" in row  # sd 0
+
+
+def test_the_results_table_shows_path_length_raw_and_simplified(table):
+    """Issue 24 item 4: the report adds the length after simplification per planner (times
+    stay the time to the first solution); trials stored before it read "→ –"."""
+    s = summary(table)
+    assert s["mean_simplified_length"].drop_nulls().to_list() \
+        and set(s["mean_simplified_length"].drop_nulls().to_list()) == {1.5}
+    md = markdown_report(s, time_reduction(s), significance(table), PAPER_RESULTS,
+                         {"profile": "quick", "seed": 0})
+    results = md[md.index("## Results (Fig. 8)"):]
+    header = next(line for line in results.splitlines() if line.startswith("| task"))
+    assert "path length, rad (raw → simplified)" in header
+    col = [c.strip() for c in header.strip("|").split("|")].index("path length, rad (raw → simplified)")
+    rows = [line for line in results.splitlines() if line.startswith("| ") and "ERTC-HD |" in line]
+    assert rows and all([c.strip() for c in r.strip("|").split("|")][col] == "3.0 → 1.5" for r in rows)
+    assert "time to the first solution" not in header and "Times are to the first solution" in md
+    old = summary(table.with_columns(pl.lit(None, dtype=pl.Float64).alias("simplified_length")))
+    md = markdown_report(old, time_reduction(old), significance(table), PAPER_RESULTS,
+                         {"profile": "quick", "seed": 0})
+    assert "3.0 → –" in md

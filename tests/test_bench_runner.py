@@ -177,6 +177,8 @@ def test_make_row_fills_spec_and_auto_fields_and_validates():
         ({"path_valid": True}, "no path"),
         ({"time_s": -1.0}, "finite and >= 0"),
         ({"tree_start": None}, "non-null"),
+        ({"simplified_length": 1.0}, "no path"),
+        ({"simplified_valid": True}, "no path"),
     ],
 )
 def test_validate_row_errors(change, match):
@@ -448,3 +450,44 @@ def test_ertc_sweep_grid_and_table():
     assert "1/3" in sweep.format_table([row])
     with pytest.raises(SystemExit):
         sweep.main(["--tasks", "box_place"])  # neither a run folder nor a database
+
+
+# ----------------------------------------------------------------------------- simplified paths
+
+
+def test_parts_stored_before_the_simplified_columns_read_with_nulls(tmp_path):
+    """The schema change is backwards compatible: a part without ``simplified_*`` reads."""
+    prof = _profile(planners=("A",), tasks=("box_place",), conditions=("condition2",), repeats=1)
+    specs = trial_specs(prof, _ids(prof), seed=0)
+    store = ResultStore(tmp_path)
+    run_trials(specs, _measure, store, chunk_size=len(specs))
+    (part,) = store.parts()
+    pl.read_parquet(part).drop("simplified_length", "simplified_valid", "simplify_time_s") \
+        .write_parquet(part)
+    t = store.table()
+    assert t.schema == ROW_SCHEMA and t.height == len(specs)
+    assert t["simplified_length"].null_count() == t.height
+
+
+def test_the_executor_simplifies_after_the_timed_solve(tmp_path):
+    """A solved trial's path is simplified and re-checked after the solve: the row gets the
+    length after simplification (no longer than the raw one), while time, checks and the raw
+    path's measures are those of the solve alone (the same as without simplification)."""
+    from ertchd.bench import TrialContext, TrialExecutor
+
+    ex = TrialExecutor(TrialContext())
+    plain = TrialExecutor(TrialContext(simplify=False))
+    p = ex.problem("box_place", "condition2", 0)
+    spec = TrialSpec("box_place", "condition2", "ERTC-line", p.id, 0, 0, 12345, 20.0)
+    row, raw = ex(spec), plain(spec)
+    assert row["solved"] and row["path_valid"] and row["simplified_valid"] is True
+    assert row["simplified_length"] < row["path_length"]
+    assert row["simplified_length"] >= math.dist(p.start, p.goal) - 1e-9
+    assert row["simplify_time_s"] > 0
+    for k in ("state_checks", "motion_checks", "path_length", "n_waypoints", "tree_start"):
+        assert row[k] == raw[k], k
+    assert not {"simplified_length", "simplified_valid", "simplify_time_s"} & set(raw)
+    assert make_row(spec, raw)["simplified_length"] is None  # the row's default: null
+    # the same seed, the same simplified path
+    assert row == ex(spec) | {"simplify_time_s": row["simplify_time_s"], "time_s": row["time_s"]}
+    assert make_row(spec, row)["simplified_length"] == row["simplified_length"]

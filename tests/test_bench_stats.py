@@ -164,3 +164,16 @@ def test_significance_matches_scipy():
     # identical samples (all failures at the limit) give p = 1 rather than nan
     fails = [_row(p, LIMIT, ok=False, rep=i) for p in ("ERTC-HD", "RRT-Connect") for i in range(3)]
     assert significance(rows_frame(fails))["mwu_p"][0] == 1.0
+
+
+def test_the_length_after_simplification_is_averaged_over_successes():
+    """``mean_simplified_length``: over the successful runs that have one (a row stored before
+    the column, or with simplification off, has none)."""
+    rows = [_row("ERTC-HD", 1.0, rep=0) | {"simplified_length": 1.0},
+            _row("ERTC-HD", 1.0, rep=1) | {"simplified_length": 1.5},
+            _row("ERTC-HD", 1.0, rep=2),
+            _row("ERTC-HD", 1.0, rep=3, valid=False) | {"simplified_length": 0.1},
+            _row("ERTC-HD", LIMIT, ok=False, rep=4)]
+    e = summary(rows_frame(rows)).row(0, named=True)
+    assert e["mean_path_length"] == pytest.approx(2.0)
+    assert e["mean_simplified_length"] == pytest.approx(1.25)

@@ -24,7 +24,7 @@ from ertchd.bench._claims import where_we_differ
 from ertchd.bench._execute import CHANNEL_OF_CONDITION, TrialContext, TrialExecutor, problem_ids, user_scenes
 from ertchd.bench._figure import fig8
 from ertchd.bench._markdown import markdown_report
-from ertchd.bench._metrics import measures_from_result, path_length, path_smoothness
+from ertchd.bench._metrics import measures_from_result, path_length, path_smoothness, simplified_measures
 from ertchd.bench._paper import MIN_RUNS, PAPER_RESULTS
 from ertchd.bench._plan import EXIT_CODES, PlanQueryError, plan_query
 from ertchd.bench._profiles import (
@@ -76,6 +76,7 @@ __all__ = [
     "measures_from_result",
     "path_length",
     "path_smoothness",
+    "simplified_measures",
     "plan_query",
     "problem_ids",
     "rows_frame",

@@ -1,7 +1,10 @@
 """The trial executor: one planner on one problem, checked and measured.
 
 Condition 1 uses the RGB-channel databases and the displaced scenes, condition 2 the
-motion-capture databases and the nominal scenes (methods.md §1).  Every trial builds its
+motion-capture databases and the nominal scenes (methods.md §1).  A solved path that passed the
+re-check is then simplified (:class:`~ertchd.planners.PathSimplifier`, after the timed solve:
+the trial's time stays the time to the first solution, as in the paper) and the simplified path
+re-checked by the same auditor; the row gets its length (``simplified_length``).  Every trial builds its
 own :class:`~ertchd.world.World` (the planning checker) and :class:`~ertchd.world.PathAuditor`
 (the independent dense re-check), so trials share no collision state.  A
 :class:`TrialExecutor` is a picklable callable: Dask/Prefect workers receive it and cache
@@ -14,11 +17,12 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ertchd.bench._metrics import measures_from_result
+from ertchd._seeds import stream_generator
+from ertchd.bench._metrics import measures_from_result, simplified_measures
 from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS, PLANNERS
 from ertchd.bench._specs import TrialSpec
 from ertchd.experience import ExperienceDatabase, QueryExperiences, fit_gmr, load_gmr
-from ertchd.planners import ERTC, GMRRRT, OMPLPlanner, RRTConnect
+from ertchd.planners import ERTC, GMRRRT, OMPLPlanner, PathSimplifier, RRTConnect
 from ertchd.tasks import get_task, problem_set, task_from_scene
 from ertchd.world import PathAuditor, SceneSpec, World, planner_problem
 
@@ -55,6 +59,9 @@ class TrialContext:
     fast_checker : bool
         Planning worlds use the fast path (default); False gives the PyBullet-only check, for
         comparisons.  The auditor is PyBullet-only either way.
+    simplify : bool
+        Simplify each solved path that passed the re-check after the timed solve and re-check
+        the simplified path (default); False leaves the rows' ``simplified_*`` fields null.
     scenes : dict
         ``task`` → a user's scene replacing that task's nominal scenes, as the SceneSpec JSON
         text (:func:`user_scenes` makes it from checked TaskDefs).  Text, not a path: it
@@ -72,6 +79,7 @@ class TrialContext:
     ertc_min_frac: float = ERTC_MIN_FRAC
     ertc_max_frac: float = ERTC_MAX_FRAC
     fast_checker: bool = True
+    simplify: bool = True
     scenes: dict[str, str] = field(default_factory=dict)
 
     def task_def(self, task: str) -> Any:
@@ -213,6 +221,13 @@ class TrialExecutor:
         planner = self.planner(spec.planner, spec.task, spec.condition)
         with (World(problem.scene, fast=self.context.fast_checker) as world,
               PathAuditor(problem.scene) as auditor):
-            result = planner.solve(planner_problem(problem, world, auditor), spec.time_limit,
-                                   spec.seed)
-            return measures_from_result(result, world.counters.states, world.counters.motions)
+            query = planner_problem(problem, world, auditor)
+            result = planner.solve(query, spec.time_limit, spec.seed)
+            row = measures_from_result(result, world.counters.states, world.counters.motions)
+            if self.context.simplify and result.solved and result.path is not None \
+                    and result.path_valid:
+                # Outside the timed solve and after the planning counts were read.
+                simplified = PathSimplifier().simplify(
+                    query, result.path, stream_generator(spec.seed, "paths/simplify"))
+                row |= simplified_measures(simplified)
+            return row

@@ -304,6 +304,7 @@ def _results_section(
         "median [q25, q75]",
         "p95",
         "state checks",
+        "path length, rad (raw → simplified)",
         "invalid paths",
     ]
     rows = [_result_row(r, has_ci) for r in summary_df.iter_rows(named=True)]
@@ -312,8 +313,11 @@ def _results_section(
         "",
         "Success = the planner returned a path that passed the independent dense re-check. Time over all "
         "runs counts every non-success at the time limit (the reading of the paper's \"mean calculation "
-        'time"); the mean over successful runs is beside it ("–": no success). CI: 95 % percentile '
-        "bootstrap.",
+        'time"); the mean over successful runs is beside it ("–": no success). Times are to the first '
+        "solution, as in the paper. Path length: the mean joint-space length of the successful runs' "
+        "paths as the planner returned them and after simplification (OMPL's shortcutting and "
+        "smoothing, after the timed solve; a simplified path counts only when it passed the same "
+        "re-check, else the raw one does). CI: 95 % percentile bootstrap.",
         "",
         _md_table(header, rows),
         "",
@@ -374,8 +378,19 @@ def _result_row(r: Mapping[str, Any], has_ci: bool) -> list[str]:
         f"{sec(r['median_time_all'], 2)} [{sec(r['q25_time_all'], 2)}, {sec(r['q75_time_all'], 2)}]",
         sec(r["p95_time_all"], 2),
         "–" if r["mean_state_checks"] is None else f"{r['mean_state_checks']:.0f}",
+        _lengths(r),
         str(r["n_invalid_path"]),
     ]
+
+
+def _lengths(r: Mapping[str, Any]) -> str:
+    """``"13.3 → 2.4"``: mean path length of the successes, raw and after simplification
+    (``"13.3 → –"`` without simplified lengths, e.g. trials stored before them; ``"–"`` without
+    a success)."""
+    raw, simp = num(r.get("mean_path_length")), num(r.get("mean_simplified_length"))
+    if raw is None:
+        return "–"
+    return f"{raw:.1f} → {'–' if simp is None else f'{simp:.1f}'}"
 
 
 def _n_of(*rows: Mapping[str, Any] | None) -> str:

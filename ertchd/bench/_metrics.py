@@ -9,7 +9,7 @@ import numpy as np
 
 from ertchd.planners import path_length  # the one definition (PlanResult uses it too)
 
-__all__ = ["measures_from_result", "path_length", "path_smoothness"]
+__all__ = ["measures_from_result", "path_length", "path_smoothness", "simplified_measures"]
 
 
 def path_smoothness(path: Any) -> float | None:
@@ -84,3 +84,14 @@ def measures_from_result(
         "experience_direct": None if exp_idx is None else bool(info.get("mapped_returned", False)),
         "message": str(getattr(result, "message", "")),
     }
+
+
+def simplified_measures(simplified: Any) -> dict[str, Any]:
+    """The row fields of a simplification (``ertchd.planners.SimplifyResult``): the length of
+    the path after it (the simplified path when it passed the re-check, else the raw one), the
+    re-check's verdict on the candidate (None when nothing shorter was found) and its seconds
+    (simplification and re-check)."""
+    audit = simplified.audit
+    return {"simplified_length": float(simplified.length),
+            "simplified_valid": None if audit is None else bool(audit.valid),
+            "simplify_time_s": float(simplified.time_s + simplified.audit_time_s)}

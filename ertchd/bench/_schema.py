@@ -31,6 +31,15 @@ tree_goal           Int64              nodes in the goal tree (0 for single-tree
 path_valid          Boolean, null      independent dense re-check of the path (null: no path)
 experience_index    Int64, null        experience ERTC used (null for other planners)
 experience_direct   Boolean, null      ERTC returned the mapped experience itself
+simplified_length   Float64, null      joint-space length in rad of the path after simplification
+                                       (`ertchd.planners.PathSimplifier`, after the timed solve):
+                                       the simplified path when it passed the re-check, else the
+                                       raw one (null: no path that passed the re-check, or
+                                       simplification off)
+simplified_valid    Boolean, null      the re-check of the simplified candidate (null: nothing
+                                       shorter to re-check, or no simplification)
+simplify_time_s     Float64, null      seconds of the simplification and its re-check (not in
+                                       ``time_s``)
 memory_mb           Float64, null      resident memory of the process after the trial, MB, as
                                        OMPL's benchmark records it (*auto*)
 message             String             planner message (default ``""``)
@@ -40,6 +49,9 @@ started_at          Datetime(us, UTC)  trial start time (*auto*)
 
 A trial counts as a *success* only when ``solved`` and ``path_valid`` is not False: a returned
 path that fails the re-check is a planner bug, counted separately (see `ertchd.bench._stats`).
+
+Columns added after the first stored results are nullable, so older trial parts still read
+(`conform` gives them nulls): ``simplified_length``, ``simplified_valid``, ``simplify_time_s``.
 """
 
 from __future__ import annotations
@@ -81,16 +93,22 @@ ROW_SCHEMA: dict[str, pl.DataType] = {
     "path_valid": pl.Boolean(),
     "experience_index": pl.Int64(),
     "experience_direct": pl.Boolean(),
+    "simplified_length": pl.Float64(),
+    "simplified_valid": pl.Boolean(),
+    "simplify_time_s": pl.Float64(),
     "memory_mb": pl.Float64(),
     "message": pl.String(),
     "hostname": pl.String(),
     "started_at": pl.Datetime("us", "UTC"),
 }
 
+_SIMPLIFIED = ("simplified_length", "simplified_valid", "simplify_time_s")
 _NULLABLE = frozenset(
-    {"path_length", "smoothness", "path_valid", "experience_index", "experience_direct", "memory_mb"}
+    {"path_length", "smoothness", "path_valid", "experience_index", "experience_direct", "memory_mb",
+     *_SIMPLIFIED}
 )
 _DEFAULTS: dict[str, Any] = {
+    **dict.fromkeys(_SIMPLIFIED),
     "path_length": None,
     "smoothness": None,
     "path_valid": None,
@@ -153,7 +171,8 @@ def validate_row(row: Mapping[str, Any]) -> dict[str, Any]:
     """Check one trial row against `ROW_SCHEMA` and return it normalised, in schema order.
 
     Optional fields (path_length, smoothness, path_valid, experience_index, experience_direct,
-    memory_mb, message) take their defaults when missing; ``solved`` defaults to
+    simplified_length, simplified_valid, simplify_time_s, memory_mb, message) take their
+    defaults when missing; ``solved`` defaults to
     ``status == "EXACT"``.
 
     Raises
@@ -186,6 +205,9 @@ def validate_row(row: Mapping[str, Any]) -> dict[str, Any]:
     for name in ("time_s", "time_limit_s"):
         if not math.isfinite(out[name]) or out[name] < 0:
             raise bad(f"{name} must be finite and >= 0, got {out[name]!r}")
+    for name in ("simplified_length", "simplify_time_s"):
+        if out[name] is not None and not (math.isfinite(out[name]) and out[name] >= 0):
+            raise bad(f"{name} must be finite and >= 0, got {out[name]!r}")
     if out["time_limit_s"] <= 0:
         raise bad("time_limit_s must be > 0")
     for name in (
@@ -201,7 +223,7 @@ def validate_row(row: Mapping[str, Any]) -> dict[str, Any]:
         if out[name] < 0:
             raise bad(f"{name} must be >= 0, got {out[name]}")
     if out["n_waypoints"] == 0:
-        for name in ("path_valid", "path_length", "smoothness"):
+        for name in ("path_valid", "path_length", "smoothness", *_SIMPLIFIED):
             if out[name] is not None:
                 raise bad(f"{name} must be null when there is no path (n_waypoints == 0)")
         if out["solved"]:

@@ -205,7 +205,8 @@ def summary(
         n_exact, n_timeout, n_invalid_input, n_failure, n_invalid_path, time_limit_s,
         mean_time_success, sd_time_success, median_time_success, mean_time_all, sd_time_all,
         median_time_all, q25_time_all, q75_time_all, p95_time_all, mean_state_checks,
-        mean_motion_checks, mean_path_length, mean_smoothness (successful runs), and with
+        mean_motion_checks, mean_path_length, mean_smoothness, mean_simplified_length (the
+        length after simplification, over the successful runs that have one), and with
         ``n_boot > 0`` success_ci_lo, success_ci_hi, mean_time_all_ci_lo, mean_time_all_ci_hi.
     """
     df = with_outcomes(table)
@@ -238,6 +239,7 @@ def summary(
         pl.col("motion_checks").cast(pl.Float64).mean().alias("mean_motion_checks"),
         pl.col("path_length").filter(ok).mean().alias("mean_path_length"),
         pl.col("smoothness").filter(ok).mean().alias("mean_smoothness"),
+        pl.col("simplified_length").filter(ok).mean().alias("mean_simplified_length"),
     )
     per_problem = (
         df.group_by([*group, "problem_id"])

@@ -441,7 +441,7 @@ def log_joint_scalars(rec: rr.RecordingStream, path: np.ndarray, *, entity: str 
 
 # ----------------------------------------------------------------------------- statistics
 DEFAULT_METRICS: tuple[str, ...] = ("success_rate", "mean_time_success", "mean_time_all", "mean_path_length",
-                                    "mean_smoothness")
+                                    "mean_simplified_length", "mean_smoothness")
 """Columns of :func:`ertchd.bench.summary` charted by default (the paper's Fig. 8 and path quality)."""
 
 PLANNER_COLORS: tuple[tuple[str, tuple[int, int, int, int]], ...] = (
