@@ -264,7 +264,12 @@ def test_arena_db_schema_and_counts(table, tmp_path):
             "status",
             "state_checks",
             "path_valid",
+            "simplified_solution_length",
+            "simplification_time",
+            "simplified_correct_solution",
         } <= cols
+        assert conn.execute("SELECT DISTINCT simplified_solution_length FROM runs WHERE "
+                            "correct_solution = 1").fetchall() == [(1.5,)]
         assert conn.execute("SELECT SUM(solved) FROM runs").fetchone()[0] == table["solved"].sum()
         exact = conn.execute("SELECT COUNT(*) FROM runs WHERE status = 6").fetchone()[0]
         assert exact == (table["status"] == "EXACT").sum()

@@ -11,7 +11,11 @@ Run properties (log name -> ``runs`` column): OMPL's ``time REAL``, ``memory REA
 ``solved BOOLEAN`` (the planner claims an exact solution), ``approximate solution BOOLEAN``,
 ``correct solution BOOLEAN`` (our independent dense re-check), ``solution length REAL``,
 ``solution smoothness REAL``, ``solution segments INTEGER`` (these four only for solved runs, as
-OMPL), ``graph states INTEGER`` (start + goal tree nodes), ``status ENUM``; plus ours:
+OMPL), ``graph states INTEGER`` (start + goal tree nodes), ``status ENUM``, OMPL's
+``simplification time REAL``, ``simplified solution length REAL`` (the length after
+simplification: the simplified path when it passed the re-check, else the raw one) and
+``simplified correct solution BOOLEAN`` (the re-check of the simplified candidate), empty
+without a simplification; plus ours:
 ``state checks``, ``motion checks``, ``path valid``, ``tree start``, ``tree goal``,
 ``experience index``, ``experience direct``, ``problem index``, ``repeat``, ``seed``.
 
@@ -87,6 +91,9 @@ RUN_PROPERTIES: tuple[tuple[str, Callable[[Mapping[str, Any]], Any]], ...] = tup
             "problem index INTEGER": lambda r: r["problem_index"],
             "repeat INTEGER": lambda r: r["repeat"],
             "seed INTEGER": lambda r: r["seed"],
+            "simplification time REAL": _solved_only("simplify_time_s"),
+            "simplified correct solution BOOLEAN": _solved_only("simplified_valid"),
+            "simplified solution length REAL": _solved_only("simplified_length"),
             "solution length REAL": _solved_only("path_length"),
             "solution segments INTEGER": lambda r: r["n_waypoints"] - 1 if r["solved"] else None,
             "solution smoothness REAL": _solved_only("smoothness"),
