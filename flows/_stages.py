@@ -144,9 +144,13 @@ def _plans_run_name(parameters: dict[str, Any]) -> str:
 
 @_stage_task("plans", task_run_name=_plans_run_name)
 def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> FileRef:
-    """One ERTC-HD plan per task on its first nominal problem, recorded in its scene."""
+    """One ERTC-HD plan per task on its first nominal problem, simplified and re-checked
+    (:class:`~ertchd.planners.PathSimplifier`, the simplified path used only when it passed the
+    auditor), recorded in its scene beside the raw path; ``plans.json`` has both lengths."""
+    from ertchd._seeds import stream_generator
     from ertchd.bench import TrialExecutor
-    from ertchd.record import write_plan_recording
+    from ertchd.planners import PathSimplifier, joint_travel, path_length
+    from ertchd.record import PLAN_FRAME_STEP, write_plan_recording
     from ertchd.world import PathAuditor, World, planner_problem
 
     final = _stage_dir("plans", tasks=tasks, context=dataclasses.asdict(context), seed=seed)
@@ -156,12 +160,23 @@ def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> Fil
     for t in tasks:
         problem = ex.problem(t, "condition2", 0)
         planner = ex.planner("ERTC-HD", t, "condition2")
+        simplified = None
         with World(problem.scene) as world, PathAuditor(problem.scene) as auditor:
-            res = planner.solve(planner_problem(problem, world, auditor), 60.0, seed)
+            query = planner_problem(problem, world, auditor)
+            res = planner.solve(query, 60.0, seed)
+            if context.simplify and res.solved and res.path is not None and res.path_valid:
+                simplified = PathSimplifier().simplify(query, res.path,
+                                                       stream_generator(seed, "paths/simplify"))
         summary[t] = {"status": res.status.name, "time_s": res.planning_time, "path_valid": res.path_valid}
         if res.path is not None:
-            write_plan_recording(problem.scene, res.path, out, f"plan-{t}", f"plan_{t}",
+            summary[t]["raw_path"] = {"waypoints": len(res.path), "length_rad": path_length(res.path),
+                                      "joint_travel_rad": float(joint_travel(res.path).sum())}
+            summary[t]["simplification"] = None if simplified is None else simplified.summary()
+            used = res.path if simplified is None else simplified.path
+            write_plan_recording(problem.scene, used, out, f"plan-{t}", f"plan_{t}",
                                  experience=res.info.get("mapped_experience"),
-                                 trees=res.info.get("trees", ()))
+                                 trees=res.info.get("trees", ()),
+                                 raw_path=res.path if simplified is not None and simplified.simplified
+                                 else None, max_step=PLAN_FRAME_STEP)
     (out / "plans.json").write_text(json.dumps(summary, indent=1))
     return FileRef.of(publish_dir(out, final))

@@ -117,6 +117,16 @@ def test_pipeline_writes_every_output(smoke_runs):
     assert (run / "experiences" / "box_place-mocap" / "gmr_demos.npz").exists()
     # a solved trial's path passed the independent re-check
     assert trials.filter(pl.col("solved"))["path_valid"].all()
+    # ... and was simplified after the timed solve: never longer (issue 24 item 4)
+    solved = trials.filter(pl.col("solved"))
+    assert solved["simplified_length"].null_count() == 0
+    assert (solved["simplified_length"] <= solved["path_length"] + 1e-9).all()
+    plans = json.loads((run / "plans" / "plans.json").read_text())
+    for t, p in plans.items():
+        if p["path_valid"]:
+            simp = p["simplification"]
+            assert simp["raw"]["length_rad"] == p["raw_path"]["length_rad"], t
+            assert simp["candidate"]["length_rad"] <= simp["raw"]["length_rad"], t
     for sub in ("demonstrations/box_place-rgb", "feature/box_place-mocap", "experiences/box_place-rgb",
                 "rrtc-experiences/box_place", "plans"):
         assert (run / sub).exists(), sub

@@ -66,7 +66,7 @@ from ertchd.planners import (
     joint_travel,
     path_length,
 )
-from ertchd.record import to_jsonable, write_plan_recording
+from ertchd.record import PLAN_FRAME_STEP, to_jsonable, write_plan_recording
 from ertchd.robot import JOINT_LIMITS, branch_labels, ik_batch, pose_from_position_pitch_yaw
 from ertchd.tasks import (
     PROBLEM_FAMILY,
@@ -81,9 +81,6 @@ from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
 
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
-RECORDING_STEP = 0.02
-"""Largest joint change (rad) between two frames of a plan recording's robot
-(:func:`ertchd.record.write_plan_recording`'s ``max_step``)."""
 DATABASE_SOURCE = {"ERTC-HD": "human", "ERTC-HD-query": "human", "ERTC-RRTC": "rrtc"}
 #: The planners that take ``--gmr`` and the model file each expects (both in the same format):
 #: GMR-RRT's is fitted to the experiences (the paper), GMR-RRT-demos' to the demonstrations.
@@ -514,7 +511,7 @@ def _write_outputs(out: Path, spec: SceneSpec, res: Any, record: dict[str, Any],
             write_plan_recording(spec, path, tmp, f"plan-{spec.name.replace('/', '-')}", "plan",
                                  experience=res.info.get("mapped_experience"),
                                  trees=res.info.get("trees", ()), raw_path=raw_path,
-                                 max_step=RECORDING_STEP)
+                                 max_step=PLAN_FRAME_STEP)
         (tmp / "plan.json").write_text(json.dumps(to_jsonable(record), indent=1) + "\n")
         names = sorted(f.name for f in tmp.iterdir())
         replace_folder(tmp, out)

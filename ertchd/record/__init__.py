@@ -45,6 +45,8 @@ from ertchd.record._rerun_world import (
     typical_experience,
 )
 from ertchd.record._stages import (
+    PLAN_FRAME_STEP,
+    densify_path,
     write_demonstration_recordings,
     write_experience_recordings,
     write_feature_recordings,
@@ -56,6 +58,7 @@ from ertchd.record._verify import RerunToolError, convert_mcap, rrd_entities, ve
 __all__ = [
     "FEATURE_COLUMNS",
     "JOINT_NAMES",
+    "PLAN_FRAME_STEP",
     "STAGES",
     "McapRecorder",
     "RerunToolError",
@@ -85,5 +88,6 @@ __all__ = [
     "write_experience_recordings",
     "write_feature_recordings",
     "write_plan_recording",
+    "densify_path",
     "write_statistics_recordings",
 ]

@@ -147,6 +147,9 @@ def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Pat
     return rrd, mcap
 
 
+PLAN_FRAME_STEP = 0.02
+"""Largest joint change (rad) between two frames of a plan recording's robot (the
+``max_step`` that ``ertchd plan`` and the plans stage give :func:`write_plan_recording`)."""
 RAW_PATH_COLOR = (120, 120, 120, 200)
 """The planner's raw path behind a simplified one (plan recordings): grey."""
 
