@@ -22,6 +22,7 @@ import errno
 import fcntl
 import json
 import os
+import sys
 import threading
 import uuid
 from dataclasses import dataclass, field
@@ -70,6 +71,11 @@ class RunMarker:
     profile: dict[str, Any]
     seed: int
     owned: list[str] = field(default_factory=list)
+    run: dict[str, Any] = field(default_factory=dict)
+    """Where and with what the run was made (:func:`run_record`): ``started_at`` (the first
+    opening), ``opened_at``, ``pid``, ``commit``, ``prefect_home``, ``store``, and ``ended`` (how
+    the last opening ended, :meth:`RunLock.release`); read by ``ertchd runs`` and ``ertchd ui``,
+    never by the checks (a marker without it is the same run)."""
 
     @classmethod
     def read(cls, run_dir: Path) -> RunMarker | None:
@@ -87,7 +93,8 @@ class RunMarker:
             # ertchd deletes and replaces what "owned" names: only plain names below the folder
             owned = [plain_name(f, what="'owned' entry", fix="ertchd writes only below the run folder: "
                                 "move the folder away or remove the entry") for f in owned]
-            return cls(dict(d["profile"]), int(d["seed"]), owned)
+            run = d.get("run")
+            return cls(dict(d["profile"]), int(d["seed"]), owned, dict(run) if isinstance(run, dict) else {})
         except UnsafePathError as exc:
             raise RunFolderError(f"{path}: {exc}") from None
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
@@ -96,8 +103,11 @@ class RunMarker:
     def write(self, run_dir: Path) -> None:
         """Write atomically (temporary file + rename)."""
         path = Path(run_dir) / RUN_MARKER
-        atomic_write_json(path, {"format": MARKER_FORMAT, "profile": self.profile, "seed": self.seed,
-                                 "owned": sorted(set(self.owned))}, allow_nan=True)
+        doc = {"format": MARKER_FORMAT, "profile": self.profile, "seed": self.seed}
+        if self.run:
+            doc["run"] = self.run
+        doc["owned"] = sorted(set(self.owned))
+        atomic_write_json(path, doc, allow_nan=True)
 
     def same_run(self, profile: dict[str, Any], seed: int) -> bool:
         """True when ``profile`` (a `Profile.to_dict`) and ``seed`` are the ones recorded."""
@@ -175,8 +185,30 @@ def open_run_dir(run_dir: str | os.PathLike, profile: dict[str, Any], seed: int)
         raise RunFolderError(f"cannot create --out {run_dir} ({exc.strerror or exc})") from None
     probe_writable(run_dir, "--out")
     marker = RunMarker.read(run_dir) or RunMarker(_normal(profile), int(seed))
+    marker.run = run_record(marker.run)
     marker.write(run_dir)
     return run_dir.resolve()
+
+
+def run_record(earlier: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The marker's ``run`` entry for a run opened now: ``started_at`` kept from ``earlier``
+    (a resumed run started then), ``opened_at`` now (UTC, ISO 8601), the git ``commit`` of the
+    code (and ``commit_dirty``) when it is a checkout, and the ``prefect_home`` and ``store``
+    this process uses (:func:`flows.configure_prefect`), so ``ertchd ui RUN`` finds the run's
+    Prefect history from any folder."""
+    import datetime as _dt
+
+    from ertchd._version import git_commit
+
+    now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    rec: dict[str, Any] = {"started_at": (earlier or {}).get("started_at") or now, "opened_at": now,
+                           "pid": os.getpid()}
+    if (commit := git_commit()) is not None:
+        rec["commit"], rec["commit_dirty"] = commit
+    for key, env in (("prefect_home", "PREFECT_HOME"), ("store", "ERTCHD_STORE")):
+        if os.environ.get(env):
+            rec[key] = os.environ[env]
+    return rec
 
 
 # -------------------------------------------------------------------------------------- lock
@@ -269,8 +301,13 @@ class RunLock:
                 break
         self._created = []
 
-    def release(self) -> None:
-        """Release one level; the last one removes the lock file and drops the lock."""
+    def release(self, exc: BaseException | None = None) -> None:
+        """Release one level; the last one records how the run ended (:meth:`_record_end`),
+        removes the lock file and drops the lock.
+
+        ``exc`` is the exception the run ends with; by default the one being handled, if any
+        (a release in a ``finally`` or ``except`` block sees it).
+        """
         with _held_guard:
             entry = _held.get(self.path)
             if entry is None:
@@ -279,6 +316,7 @@ class RunLock:
             if entry[1] > 0:
                 return
             del _held[self.path]
+            self._record_end(exc if exc is not None else sys.exc_info()[1])
             try:
                 os.unlink(self.path)
             except OSError:
@@ -286,8 +324,35 @@ class RunLock:
             os.close(entry[0])
             self._undo_dir()  # a folder this lock created and no output filled: leave no trace
 
+    def _record_end(self, exc: BaseException | None) -> None:
+        """Write ``ended`` into the marker's ``run`` record, if this process opened the run
+        (:func:`open_run_dir`): ``finished``, ``stopped`` (Ctrl-C, a termination signal, an
+        exit) or ``failed`` with the error's first line.  Never raises: it is bookkeeping."""
+        import datetime as _dt
+
+        try:
+            marker = RunMarker.read(self.run_dir)
+        except RunFolderError:
+            return
+        if marker is None or marker.run.get("pid") != os.getpid() or "ended" in marker.run:
+            return
+        names = {c.__name__ for c in type(exc).__mro__} if exc is not None else set()
+        if exc is None or (isinstance(exc, SystemExit) and exc.code in (0, None)):
+            how: dict[str, Any] = {"state": "finished"}
+        elif names & {"KeyboardInterrupt", "SystemExit", "TerminationSignal"}:
+            how = {"state": "stopped"}
+        else:
+            text = " ".join(str(exc).split())
+            how = {"state": "failed", "error": f"{type(exc).__name__}: {text}"[:300]}
+        how["at"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        marker.run["ended"] = how
+        try:
+            marker.write(self.run_dir)
+        except OSError:
+            pass
+
     def __enter__(self) -> RunLock:
         return self.acquire()
 
-    def __exit__(self, *exc: object) -> None:
-        self.release()
+    def __exit__(self, exc_type: Any, exc: BaseException | None, tb: Any) -> None:
+        self.release(exc)

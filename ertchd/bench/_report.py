@@ -11,7 +11,6 @@ import datetime as _dt
 import os
 import platform
 import socket
-import subprocess
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any
 import polars as pl
 
 from ertchd._io import atomic_path, atomic_write_text
+from ertchd._version import git_commit
 
 from ._ablation import ABLATION_OF
 from ._arena import write_arena_db, write_logs
@@ -57,44 +57,6 @@ def machine_info() -> dict[str, Any]:
         "cores": os.cpu_count(),
         "memory_gb": mem_gb,
     }
-
-
-def git_commit(root: str | os.PathLike[str] | None = None, timeout: float = 3.0) -> tuple[str, bool] | None:
-    """``(commit, dirty)`` of the git checkout this package runs from, or None.
-
-    Parameters
-    ----------
-    root : path, optional
-        The folder that must be the top of a git work tree (default: the one holding the
-        ``ertchd`` package).
-    timeout : float
-        Seconds each git call may take.
-
-    Returns
-    -------
-    tuple of (str, bool) or None
-        The commit's hash and whether tracked files differ from it; None when ``root`` is not
-        the top of a git work tree (ertchd installed into site-packages, an archive), or git is
-        missing or slower than ``timeout``.
-    """
-    # ertchd/bench/_report.py -> the checkout
-    root = Path(root).resolve() if root is not None else Path(__file__).resolve().parents[2]
-
-    def git(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
-                              timeout=timeout, check=False)
-
-    try:
-        top = git("rev-parse", "--show-toplevel")
-        if top.returncode != 0 or Path(top.stdout.strip()).resolve() != root:
-            return None
-        head = git("rev-parse", "HEAD")
-        if head.returncode != 0:
-            return None
-        status = git("status", "--porcelain", "--untracked-files=no")
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return head.stdout.strip(), bool(status.returncode == 0 and status.stdout.strip())
 
 
 def write_report(
