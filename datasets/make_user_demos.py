@@ -1,7 +1,7 @@
 """Write a folder of demonstrations laid out as a user's own (``ertchd run --demos DIR``).
 
-The built-in synthetic person performs each task; the script keeps what a user would bring
-from their own camera and trackers, not ertchd's internal demo folders:
+A thin wrapper of :func:`ertchd.demo.write_user_demos`, also the command
+``ertchd example-demos``; the built-in synthetic person performs each task:
 
 * ``--videos K``: the first K demonstrations as RGB videos (``take00.mp4``, …) with the
   camera's calibration ``camera.json`` — tracked by the built-in marker tracker at run time;
@@ -12,6 +12,7 @@ from their own camera and trackers, not ertchd's internal demo folders:
 Usage::
 
     python datasets/make_user_demos.py runs/my-demos --task box_place --demos 5 --videos 2
+    ertchd example-demos --out runs/my-demos --task box_place --demos 5 --videos 2   # the same
     ertchd run --demos runs/my-demos --task box_place --until experiences
 
 Everything flows from ``--seed``.  The layout is documented in ``datasets/README.md``
@@ -21,61 +22,13 @@ Everything flows from ``--seed``.  The layout is documented in ``datasets/README
 from __future__ import annotations
 
 import argparse
-import json
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
-from ertchd.demo import read_tracks, record_demonstrations
-from ertchd.tasks import TASK_NAMES, get_task
+from ertchd.demo import write_user_demos
+from ertchd.tasks import TASK_NAMES
 
-
-def write_user_demos(out: Path, task: str, n_demos: int, n_videos: int, seed: int = 0,
-                     duration: tuple[float, float] | None = None) -> list[Path]:
-    """Write ``n_demos`` demonstrations of ``task`` into ``out/task/`` (see the module docstring).
-
-    Returns the files written (videos, CSVs, camera.json).
-    """
-    tdef = get_task(task)
-    folder = out / task
-    folder.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    # Demo i is trial i // n_targets of target i % n_targets; videos are rendered (slow) only
-    # for the first n_videos, the CSVs come from the motion-capture channel of the same motions.
-    jobs = [(i % tdef.n_targets, i // tdef.n_targets) for i in range(n_demos)]
-    trials = jobs[-1][1] + 1
-    kw: dict = {"seed": seed, "trials_per_target": trials}
-    if duration is not None:
-        kw["duration_range"] = duration
-    targets: dict[str, int] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        mocap = record_demonstrations(task, "mocap", Path(tmp) / "mocap", **kw)
-        video_targets = sorted({t for t, _ in jobs[:n_videos]})
-        rgb = (record_demonstrations(task, "rgb", Path(tmp) / "rgb", targets=video_targets,
-                                     **kw | {"trials_per_target": max((r for _, r in jobs[:n_videos]),
-                                                                       default=0) + 1})
-               if n_videos else None)
-        for i, (target, trial) in enumerate(jobs):
-            name = f"take{i:02d}"
-            targets[name] = target
-            if i < n_videos:
-                src = Path(tmp) / "rgb" / next(e.folder for e in rgb.demos
-                                               if (e.target, e.trial) == (target, trial))
-                shutil.copyfile(src / "rgb.mp4", folder / f"{name}.mp4")
-                written.append(folder / f"{name}.mp4")
-                if not (folder / "camera.json").exists():
-                    shutil.copyfile(src / "camera.json", folder / "camera.json")
-                    written.append(folder / "camera.json")
-            else:
-                src = Path(tmp) / "mocap" / next(e.folder for e in mocap.demos
-                                                 if (e.target, e.trial) == (target, trial))
-                tracks, _ = read_tracks(src / "tracks.parquet")
-                tracks.select("t", "joint", "x", "y", "z", "confidence").write_csv(folder / f"{name}.csv")
-                written.append(folder / f"{name}.csv")
-    (folder / "demos.json").write_text(json.dumps({"targets": targets}, indent=1) + "\n")
-    written.append(folder / "demos.json")
-    return written
+__all__ = ["main", "write_user_demos"]
 
 
 def main(argv: list[str] | None = None) -> int:

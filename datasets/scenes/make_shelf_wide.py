@@ -10,7 +10,7 @@ held object and the tags (``lined_up`` for ERTC-RRTC's simplified scene) are the
 
 Run from the repository root::
 
-    python datasets/scenes/make_shelf_wide.py          # writes datasets/scenes/shelf_wide.json
+    python datasets/scenes/make_shelf_wide.py   # writes ertchd/tasks/scenes/shelf_wide.json
 
 It then loads the file back with :func:`ertchd.tasks.load_scene_file`, which checks every
 target in PyBullet (reachable, collision-free, furniture clear of the robot's base).
@@ -50,7 +50,9 @@ def make(out: Path) -> Path:
 
 
 if __name__ == "__main__":
-    path = make(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).with_name("shelf_wide.json"))
+    # the scene ships with the package (ertchd/tasks/scenes/); datasets/scenes/shelf_wide.json links to it
+    shipped = Path(__file__).resolve().parents[2] / "ertchd" / "tasks" / "scenes" / "shelf_wide.json"
+    path = make(Path(sys.argv[1]) if len(sys.argv) > 1 else shipped)
     tdef = load_scene_file(path)
     print(f"{path}: {len(tdef.scene.shapes)} shapes, {tdef.n_targets} targets of task {tdef.name}, "
           "all reachable and collision-free")

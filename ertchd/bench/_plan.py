@@ -60,6 +60,8 @@ from ertchd.tasks import (
     get_task,
     load_scene_file,
     scene_digest,
+    shipped_scene,
+    shipped_scenes,
     task_from_scene,
 )
 from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
@@ -151,7 +153,8 @@ def resolve_scene(scene: Any) -> Any:
     """The :class:`~ertchd.tasks.TaskDef` of a query's scene.
 
     ``scene`` is a TaskDef, a :class:`~ertchd.world.SceneSpec` (a user's scene, checked), a
-    built-in task name (its nominal scenes) or the path of a scene file
+    built-in task name (its nominal scenes), the name of a scene shipped with the package
+    (:func:`~ertchd.tasks.shipped_scene`, e.g. ``shelf_wide``) or the path of a scene file
     (:func:`~ertchd.tasks.load_scene_file`, checked).
     """
     try:
@@ -161,10 +164,11 @@ def resolve_scene(scene: Any) -> Any:
             return task_from_scene(scene)
         if isinstance(scene, str) and scene in TASK_NAMES:
             return get_task(scene)
-        p = Path(scene)
+        p = shipped_scene(scene) or Path(scene)
         if not p.exists() and p.suffix.lower() != ".json":
-            raise PlanQueryError(f"scene {str(scene)!r} is neither a task ({', '.join(TASK_NAMES)}) "
-                                 "nor a scene file; give a task name or a .json scene file")
+            raise PlanQueryError(f"scene {str(scene)!r} is neither a task ({', '.join(TASK_NAMES)}), a "
+                                 f"scene shipped with ertchd ({', '.join(shipped_scenes())}) nor a scene "
+                                 "file; give one of those names or a .json scene file")
         return load_scene_file(p)
     except SceneSpecError as exc:
         raise PlanQueryError(str(exc)) from None
@@ -556,6 +560,8 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
     notes: list[str] = []
     out = Path(out)
     tdef = resolve_scene(scene)
+    if isinstance(scene, str | os.PathLike) and (shipped := shipped_scene(scene)) is not None:
+        scene = shipped  # the record names the file planned in
     planner_obj, source = _make_planner(str(planner), database, gmr, tdef, notes)
     target, limit = _check_settings(tdef, target, time_limit, seed)
     cap = _check_cap(planner_obj, max_iterations)

@@ -8,8 +8,9 @@ differs from its record.
 The commands, by what they work on: :mod:`~ertchd.cli._scenes` (``scenes``, ``plan``),
 :mod:`~ertchd.cli._run` (``run``, ``verify``; stopping a run: :mod:`~ertchd.cli._stop`) and
 :mod:`~ertchd.cli._demos` (``demos``, ``track``, ``import``, ``experiences``), runs that exist:
-:mod:`~ertchd.cli._runs` (``runs``, ``compare``, ``ui``, ``view``).  ``ertchd --version`` names
-the package version and the git commit.
+:mod:`~ertchd.cli._runs` (``runs``, ``compare``, ``ui``, ``view``), and the worked example:
+:mod:`~ertchd.cli._examples` (``example-demos``).  ``ertchd --version`` names the package
+version and the git commit.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import typer
 
 from ertchd.cli._demos import demos, experiences, import_tracks, track
 from ertchd.cli._errors import OneLineErrors
+from ertchd.cli._examples import example_demos
 from ertchd.cli._run import run, verify
 from ertchd.cli._runs import compare, runs, ui, view
 from ertchd.cli._scenes import plan, scenes
@@ -76,6 +78,7 @@ _add(compare)
 _add(view)
 _add(ui)
 _add(demos)
+_add(example_demos, "example-demos")
 _add(track)
 _add(import_tracks, "import")
 _add(experiences)

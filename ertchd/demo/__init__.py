@@ -13,6 +13,7 @@ from ertchd.demo._camera import Camera, side_camera
 from ertchd.demo._dataset import load_demo
 from ertchd.demo._demo_folder import DemoManifest, load_demonstrations, tracking_error_table
 from ertchd.demo._demonstrator import simulate_trials
+from ertchd.demo._example import write_user_demos
 from ertchd.demo._importers import (
     TASK_FROM_IMAGE_AXES,
     read_mediapipe_csv,
@@ -70,6 +71,7 @@ __all__ = [
     "tracking_error_table",
     "truth_table",
     "write_tracks",
+    "write_user_demos",
     "write_truth",
     "write_video",
 ]

@@ -32,12 +32,15 @@ from ertchd.tasks._problems import (
 from ertchd.tasks._registry import TASK_NAMES, TASKS, build_scene, get_task
 from ertchd.tasks._report import build_problem_sets
 from ertchd.tasks._userscene import (
+    SHIPPED_SCENES_DIR,
     SceneCheckError,
     UserTarget,
     check_task_scene,
     load_scene_file,
     scene_digest,
     scene_with_targets,
+    shipped_scene,
+    shipped_scenes,
     task_from_scene,
 )
 
@@ -49,6 +52,7 @@ __all__ = [
     "HOME",
     "PROBLEM_FAMILY",
     "RRTC_TRAINING_STREAM",
+    "SHIPPED_SCENES_DIR",
     "VALIDATION_STREAM",
     "TASKS",
     "TASK_NAMES",
@@ -67,6 +71,8 @@ __all__ = [
     "problem_set",
     "scene_digest",
     "scene_with_targets",
+    "shipped_scene",
+    "shipped_scenes",
     "scripted_path",
     "task_frame",
     "task_from_scene",

@@ -316,8 +316,31 @@ def check_task_scene(tdef: TaskDef) -> None:
                 raise SceneCheckError(f"scene {label!r}: target {t}: {exc}") from None
 
 
+SHIPPED_SCENES_DIR = Path(__file__).with_name("scenes")
+"""The example scenes that ship with the package (``shelf_wide.json``: the shelf task with a
+shelf 20 cm wider, written by ``datasets/scenes/make_shelf_wide.py``)."""
+
+
+def shipped_scenes() -> dict[str, Path]:
+    """Name → file of each scene shipped with the package (``{"shelf_wide": …/shelf_wide.json}``)."""
+    return {p.stem: p for p in sorted(SHIPPED_SCENES_DIR.glob("*.json"))}
+
+
+def shipped_scene(name: str | os.PathLike[str]) -> Path | None:
+    """The shipped scene file ``name`` stands for, or None.
+
+    ``name`` stands for a shipped scene when no file of that name exists here and it is a bare
+    name (no folder), with or without ``.json``: ``shelf_wide`` or ``shelf_wide.json``.
+    """
+    p = Path(name)
+    if p.exists() or len(p.parts) != 1:
+        return None
+    return shipped_scenes().get(p.stem if p.suffix.lower() == ".json" else p.name)
+
+
 def load_scene_file(path: str | os.PathLike[str], check: bool = True) -> TaskDef:
-    """The :class:`~ertchd.tasks.TaskDef` of a scene file (see the module docstring).
+    """The :class:`~ertchd.tasks.TaskDef` of a scene file (see the module docstring), or of a
+    shipped scene by its name (:func:`shipped_scene`: ``"shelf_wide"``).
 
     Raises
     ------
@@ -326,11 +349,13 @@ def load_scene_file(path: str | os.PathLike[str], check: bool = True) -> TaskDef
         missing fields, an unknown task, malformed targets; :class:`SceneCheckError` when
         ``check`` finds furniture on the base or column or a target the robot cannot reach.
     """
-    p = Path(path)
+    p = shipped_scene(path) or Path(path)
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SceneSpecError(f"scene file {p} does not exist") from None
+        names = ", ".join(shipped_scenes()) or "none"
+        raise SceneSpecError(f"scene file {p} does not exist; give a scene file, or a scene shipped "
+                             f"with ertchd by name ({names})") from None
     except IsADirectoryError:
         raise SceneSpecError(f"scene file {p} is a folder; give a .json file") from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -346,7 +371,7 @@ def scene_digest(spec: SceneSpec) -> str:
     return hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True).encode()).hexdigest()
 
 
-__all__ = ["SceneCheckError", "TARGETS_KEY", "UserTarget", "check_task_scene", "load_scene_file",
-           "pose_problem", "scene_digest", "scene_targets", "scene_with_targets", "task_from_scene",
-           "via_to_dict"]
+__all__ = ["SHIPPED_SCENES_DIR", "SceneCheckError", "TARGETS_KEY", "UserTarget", "check_task_scene",
+           "load_scene_file", "pose_problem", "scene_digest", "scene_targets", "scene_with_targets",
+           "shipped_scene", "shipped_scenes", "task_from_scene", "via_to_dict"]
 
