@@ -314,6 +314,11 @@ def test_ui_serves_the_run_s_recorded_history_on_localhost_only(tmp_path, monkey
     _record(run)
     monkeypatch.delenv("PREFECT_HOME")
     assert ri.prefect_home(run) == home
+    (home / "prefect.db").unlink()
+    res = _invoke("ui", str(run))
+    assert res.exit_code == 2 and res.output.strip() == (
+        f"ertchd ui: error: {run} kept its Prefect history in {home}, which has no prefect.db (moved or "
+        "deleted?); run `ertchd ui` without RUN, with PREFECT_HOME set to where it is now")
     cmd, env, url = ri.ui_command(home, 4321, environ={"PREFECT_API_URL": "https://api.prefect.cloud/x",
                                                        "PATH": "/bin"})
     assert cmd == [sys.executable, "-m", "prefect", "server", "start", "--host", "127.0.0.1", "--port",

@@ -379,17 +379,19 @@ def prefect_home(run: str | os.PathLike[str] | None) -> Path:
     """
     if run is None:
         home = default_prefect_home()
-        where = "here (ERTCHD_HOME or ./.ertchd)"
-    else:
-        info = run_info(run)
-        recorded = info.record.get("prefect_home")
-        if not recorded:
-            raise RunInfoError(f"{run} does not record its Prefect history (a run made before ertchd "
-                               "recorded it); run `ertchd ui` without RUN from the folder you ran it in")
-        home, where = Path(recorded), f"recorded by {run}"
+        if not _regular(home / "prefect.db"):
+            raise RunInfoError(f"no Prefect history in {home} (prefect.db missing): run `ertchd run` "
+                               "first, or give RUN, or set ERTCHD_HOME to where you ran")
+        return home
+    recorded = run_info(run).record.get("prefect_home")
+    if not recorded:
+        raise RunInfoError(f"{run} does not record its Prefect history (a run made before ertchd "
+                           "recorded it); run `ertchd ui` without RUN from the folder you ran it in")
+    home = Path(recorded)
     if not _regular(home / "prefect.db"):
-        raise RunInfoError(f"no Prefect history in {home} ({where}; prefect.db missing): run "
-                           "`ertchd run` first, or give RUN, or set ERTCHD_HOME to where you ran")
+        raise RunInfoError(f"{run} kept its Prefect history in {home}, which has no prefect.db (moved "
+                           "or deleted?); run `ertchd ui` without RUN, with PREFECT_HOME set to where "
+                           "it is now")
     return home
 
 
