@@ -336,7 +336,13 @@ class RunLock:
             return
         if marker is None or marker.run.get("pid") != os.getpid() or "ended" in marker.run:
             return
-        names = {c.__name__ for c in type(exc).__mro__} if exc is not None else set()
+        # a stop, or an error raised while a stop unwound (an API call failing under a stopping
+        # server): the exception or one it was raised during is a stop's
+        chain, seen = [], exc
+        while seen is not None and len(chain) < 20:
+            chain.append(seen)
+            seen = seen.__cause__ or seen.__context__
+        names = {c.__name__ for e in chain for c in type(e).__mro__}
         if exc is None or (isinstance(exc, SystemExit) and exc.code in (0, None)):
             how: dict[str, Any] = {"state": "finished"}
         elif names & {"KeyboardInterrupt", "SystemExit", "TerminationSignal"}:

@@ -131,6 +131,18 @@ def test_the_run_record_notes_start_commit_history_and_how_the_run_ended(tmp_pat
     except RuntimeError:
         lock.release()
     assert RunMarker.read(stopped).run["ended"]["error"] == "RuntimeError: boom"
+    # an error while a stop unwinds (an API call to a server being stopped) is the stop
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise ConnectionError("All connection attempts failed") from None
+    except ConnectionError as exc:
+        assert exc.__context__ is not None  # `from None` hides it from tracebacks, not from us
+        lock = RunLock(stopped).acquire()
+        open_run_dir(stopped, PROFILE, 0)
+        lock.release(exc)
+    assert RunMarker.read(stopped).run["ended"]["state"] == "stopped"
 
 
 def test_runs_lists_each_run_with_profile_start_commit_and_status(tmp_path):
