@@ -17,6 +17,10 @@ SMOKE_PROFILE = {
     "name": "smoke", "base": "tiny", "tasks": ["box_place"],
     # the budget bounds the build; the box's 2 experiences take seconds, but not on a busy machine
     "time_limits": {"box_place": 2.0}, "rrtc_experiences": 2, "rrtc_budget": 60.0,
+    # One planner per kind of input the pipeline hands the trials (the human database, ERTC-RRTC's
+    # database, each GMR model); the planners that take none are built from the same context
+    # in tests/test_bench_runner.py, and trials cost ~2-4 s each here.
+    "planners": ["ERTC-HD", "ERTC-RRTC", "GMR-RRT", "GMR-RRT-demos"],
 }
 
 
@@ -102,15 +106,13 @@ def test_pipeline_writes_every_output(smoke_runs):
     report = (run / "report" / "report.md").read_text()
     assert report.startswith("#")
     # the report's Run list names the trial count once (the flow's meta key is the report's own)
-    from ertchd.bench import BENCHMARK_PLANNERS
-
-    n = 2 * len(BENCHMARK_PLANNERS)  # 8 planners (the tiny profile's) × 2 conditions × 1 problem × 1 repeat
+    n = 2 * len(SMOKE_PROFILE["planners"])  # 4 planners × 2 conditions × 1 problem × 1 repeat
     assert [line for line in report.splitlines() if "trials**:" in line] == [f"- **trials**: {n}"], report
     assert (run / "report" / "fig8.png").stat().st_size > 10_000
     trials = pl.read_parquet(run / "report" / "trials.parquet")
     # every trial with a status
     assert trials.height == n and trials["status"].is_in(["EXACT", "TIMEOUT"]).all()
-    assert set(trials["planner"]) == set(BENCHMARK_PLANNERS)
+    assert set(trials["planner"]) == set(SMOKE_PROFILE["planners"])
     # GMR-RRT-demos' model reached its trials: they ran a search (no "no model" error)
     demos = trials.filter(pl.col("planner") == "GMR-RRT-demos")
     assert demos.height == 2 and (demos["state_checks"] > 0).all()
