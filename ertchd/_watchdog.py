@@ -12,6 +12,15 @@ stopped its children itself: the watchdog then finds none and leaves.
 
 Linux and macOS (``psutil``); the watchdog is a plain process, so it also covers children that
 set up their own process groups (Dask's nannies do).
+
+Between the driver's death and the watchdog's SIGTERM (up to :data:`POLL_SECONDS`, and the
+time a process takes to act on it) a worker could still finish and publish an entry.  So
+:func:`watch_parent` also names the driver to every process it starts from then on (the
+:data:`DRIVER_ENV` variable: its pid and start time), and the writers that publish — a store
+entry (``flows._store.publish_dir``) and a trial part (``ertchd.bench.ResultStore.write``) —
+call :func:`check_driver_alive` just before they make their work visible: a dead run's worker
+publishes nothing.  A process that was not started by a driver (a hand-started Dask worker, a
+test, a notebook) has no such variable and is never refused.
 """
 
 from __future__ import annotations
@@ -23,7 +32,8 @@ import time
 
 import psutil
 
-__all__ = ["GRACE_SECONDS", "POLL_SECONDS", "reap_after", "watch_parent"]
+__all__ = ["DRIVER_ENV", "GRACE_SECONDS", "POLL_SECONDS", "DriverGone", "check_driver_alive",
+           "driver_alive", "reap_after", "watch_parent"]
 
 POLL_SECONDS = 0.5
 """How often the watchdog records the driver's descendants and checks that it lives."""
@@ -31,9 +41,49 @@ GRACE_SECONDS = 3.0
 """SIGTERM first; what still runs this long after it gets SIGKILL."""
 
 
+DRIVER_ENV = "ERTCHD_DRIVER"
+"""Environment variable naming a run's driver to the processes it starts: ``"<pid>:<start time>"``."""
+
+
+class DriverGone(RuntimeError):
+    """The run's driver has died: what this process finished is not published."""
+
+
+def _is_alive(pid: int, started: float) -> bool:
+    try:
+        p = psutil.Process(pid)
+        return p.is_running() and abs(p.create_time() - started) < 1e-3 \
+            and p.status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
+
+
+def driver_alive() -> bool:
+    """Whether the driver named in :data:`DRIVER_ENV` still runs (True when none is named, or
+    when the variable or the process table cannot be read: never refuse on a doubt)."""
+    value = os.environ.get(DRIVER_ENV, "")
+    pid, _, started = value.partition(":")
+    try:
+        return _is_alive(int(pid), float(started))
+    except (ValueError, psutil.Error):
+        return True
+
+
+def check_driver_alive(what: str) -> None:
+    """Raise :class:`DriverGone` naming ``what`` when this process's run driver has died."""
+    if not driver_alive():
+        raise DriverGone(f"the run's driver (pid {os.environ[DRIVER_ENV].partition(':')[0]}) has "
+                         f"died: {what} is not published")
+
+
 def watch_parent(pid: int | None = None) -> subprocess.Popen:
-    """Start the watchdog of process ``pid`` (default: this one) and return its handle."""
+    """Start the watchdog of process ``pid`` (default: this one) and return its handle.
+
+    This process is then named as the driver (:data:`DRIVER_ENV`) to the processes it starts.
+    """
     target = os.getpid() if pid is None else int(pid)
+    me = psutil.Process(target)
+    os.environ[DRIVER_ENV] = f"{target}:{me.create_time():.6f}"
     return subprocess.Popen([sys.executable, "-m", "ertchd._watchdog", str(target)],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)

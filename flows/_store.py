@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ertchd._io import remove_leftovers
+from ertchd._watchdog import DriverGone, check_driver_alive
 from flows._entry_lock import EntryLock
 from flows._object_store import fetch_entry, object_location, upload_entry
 from flows._refs import FileRef, sha256_path
@@ -234,6 +235,11 @@ def publish_dir(tmp: Path, final: Path) -> Path:
     renames rather than for a whole ``rmtree``.
     """
     tmp, final = Path(tmp), Path(final)
+    try:
+        check_driver_alive(f"store entry {final.parent.name}/{final.name}")
+    except DriverGone:
+        _remove(tmp)  # a dead run's work: gone, and the entry stays as it was
+        raise
     if tmp.is_dir():
         remove_leftovers(tmp)
     final.parent.mkdir(parents=True, exist_ok=True)

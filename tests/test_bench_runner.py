@@ -491,3 +491,53 @@ def test_the_executor_simplifies_after_the_timed_solve(tmp_path):
     # the same seed, the same simplified path
     assert row == ex(spec) | {"simplify_time_s": row["simplify_time_s"], "time_s": row["time_s"]}
     assert make_row(spec, row)["simplified_length"] == row["simplified_length"]
+
+
+def test_a_dead_drivers_workers_publish_nothing(tmp_path, monkeypatch):
+    """Issue 25 item 4: between a kill -9 of the driver and the watchdog's SIGTERM, a worker that
+    finishes publishes neither a store entry nor a trial part."""
+    import os
+    import subprocess
+    import sys
+
+    import psutil
+
+    from ertchd._watchdog import DRIVER_ENV, DriverGone, watch_parent
+    from flows._store import publish_dir
+
+    driver = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    named = f"{driver.pid}:{psutil.Process(driver.pid).create_time():.6f}"
+    driver.kill()
+    driver.wait()
+    monkeypatch.setenv(DRIVER_ENV, named)
+
+    work, entry = tmp_path / "work", tmp_path / "store" / "feature" / "0123456789abcdef"
+    work.mkdir()
+    (work / "feature.npz").write_bytes(b"finished")
+    with pytest.raises(DriverGone, match=rf"driver \(pid {driver.pid}\) has died: store entry "
+                                         r"feature/0123456789abcdef is not published"):
+        publish_dir(work, entry)
+    assert not entry.exists() and not work.exists()
+
+    prof = _profile()
+    spec = trial_specs(prof, _ids(prof), seed=5)[0]
+    store = ResultStore(tmp_path / "trials")
+    with pytest.raises(DriverGone, match="trial part part-.*is not published"):
+        store.write([make_row(spec, _measure(spec))])
+    assert store.parts() == [] and not any(store.folder.iterdir())
+
+    # A live driver (this process, as `ertchd run` names itself) and no driver at all: published.
+    monkeypatch.delenv(DRIVER_ENV)
+    watchdog = watch_parent()
+    try:
+        assert os.environ[DRIVER_ENV].startswith(f"{os.getpid()}:")
+        assert store.write([make_row(spec, _measure(spec))]) is not None
+        work.mkdir()
+        (work / "feature.npz").write_bytes(b"finished")
+        assert publish_dir(work, entry) == entry and (entry / "feature.npz").exists()
+    finally:
+        watchdog.terminate()
+        watchdog.wait()
+    monkeypatch.delenv(DRIVER_ENV)
+    assert len(ResultStore(tmp_path / "trials2").parts()) == 0
+    assert ResultStore(tmp_path / "trials2").write([make_row(spec, _measure(spec))]) is not None

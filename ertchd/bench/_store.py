@@ -17,6 +17,7 @@ from typing import Any
 import polars as pl
 
 from ertchd._io import atomic_path, is_temp_name, remove_temps
+from ertchd._watchdog import check_driver_alive
 
 from ._schema import ROW_SCHEMA, conform, rows_frame
 
@@ -75,6 +76,7 @@ class ResultStore:
         path = self.folder / self.part_name(keys)
         with atomic_path(path, durable=True) as tmp:
             df.write_parquet(tmp)
+            check_driver_alive(f"trial part {path.name}")  # raising here removes tmp
         return path
 
     def _read(self, path: Path, columns: list[str] | None = None) -> pl.DataFrame | None:
