@@ -27,26 +27,25 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from ertchd.bench._planners import default_ertc_settings, make_planner
 from ertchd.bench._profiles import ERTC_RADIUS
-from ertchd.experience import ExperienceDatabase, QueryExperiences, quality_summary
-from ertchd.planners import ERTC
+from ertchd.experience import ExperienceDatabase, quality_summary
 from ertchd.tasks import VALIDATION_STREAM, get_task, problem_set
 from ertchd.world import PathAuditor, World, planner_problem
 
 PLANNERS = ("ERTC-HD", "ERTC-HD-query", "ERTC-line")
 
 
-def _planner(name: str, db: ExperienceDatabase, task: str, radius: float) -> ERTC:
-    if name == "ERTC-HD":
-        return ERTC(db, radius=radius, name=name)
-    if name == "ERTC-HD-query":
-        return ERTC(QueryExperiences(db, task), radius=radius, name=name)
-    if name == "ERTC-line":
-        return ERTC(None, radius=radius, name=name)
-    raise SystemExit(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
+def _planner(name: str, db: ExperienceDatabase, task: str, radius: float) -> Any:
+    """The library's planner (``make_planner``) with the benchmark's micro-experience bounds."""
+    if name not in PLANNERS:
+        raise SystemExit(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
+    return make_planner(name, database=None if name == "ERTC-line" else db, task=task,
+                        ertc={**default_ertc_settings(), "radius": radius})
 
 
 def _valid_prefix(world: World, mapped: np.ndarray) -> int:

@@ -15,6 +15,7 @@ Modules, in the order a benchmark runs:
 - `_figure`: `fig8` and `times_plot` (every run's time per planner), with their captions.
 - `_markdown`: `markdown_report`, one function per section.
 - `_arena`: OMPL benchmark logs and the Planner Arena database.
+- `_planners`: `make_planner`, every planner built from its name and its loaded inputs.
 - `_report`: `write_report`, the report folder.
 - `_plan`: `plan_query`, one planning query in a user's cell.
 """
@@ -27,6 +28,7 @@ from ertchd.bench._markdown import markdown_report
 from ertchd.bench._metrics import measures_from_result, path_length, path_smoothness, simplified_measures
 from ertchd.bench._paper import MIN_RUNS, PAPER_RESULTS
 from ertchd.bench._plan import EXIT_CODES, PlanQueryError, plan_query
+from ertchd.bench._planners import PLANNER_INPUTS, PlannerInputs, make_planner, planner_inputs
 from ertchd.bench._profiles import (
     ABLATION_PLANNERS,
     BENCHMARK_PLANNERS,
@@ -55,10 +57,12 @@ __all__ = [
     "PAPER_PLANNERS",
     "PAPER_RESULTS",
     "PAPER_TIME_LIMITS",
+    "PLANNER_INPUTS",
     "PROFILES",
     "ROW_SCHEMA",
     "ChunkJob",
     "PlanQueryError",
+    "PlannerInputs",
     "Profile",
     "ResultStore",
     "RowSchemaError",
@@ -71,6 +75,7 @@ __all__ = [
     "format_log",
     "get_profile",
     "load_profile",
+    "make_planner",
     "make_row",
     "markdown_report",
     "measures_from_result",
@@ -78,6 +83,7 @@ __all__ = [
     "path_smoothness",
     "simplified_measures",
     "plan_query",
+    "planner_inputs",
     "problem_ids",
     "rows_frame",
     "run_trials",

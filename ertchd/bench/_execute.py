@@ -19,10 +19,11 @@ from typing import Any
 
 from ertchd._seeds import stream_generator
 from ertchd.bench._metrics import measures_from_result, simplified_measures
-from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS, PLANNERS
+from ertchd.bench._planners import experience_source, make_planner, planner_inputs
+from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS
 from ertchd.bench._specs import TrialSpec
-from ertchd.experience import ExperienceDatabase, QueryExperiences, fit_gmr, load_gmr
-from ertchd.planners import ERTC, GMRRRT, OMPLPlanner, PathSimplifier, RRTConnect
+from ertchd.experience import ExperienceDatabase, fit_gmr, load_gmr
+from ertchd.planners import PathSimplifier
 from ertchd.tasks import get_task, problem_set, task_from_scene
 from ertchd.world import PathAuditor, SceneSpec, World, planner_problem
 
@@ -177,45 +178,40 @@ class TrialExecutor:
                            "experiences stage first") from None
 
     def planner(self, name: str, task: str, condition: str) -> Any:
-        """The planner object called ``name`` for a task and condition."""
-        if name == "ERTC-HD":
-            return ERTC(self._human(task, condition), name=name, **self.context.ertc_settings())
-        if name == "ERTC-HD-query":
-            source = self._memo(("query", task, condition), lambda: QueryExperiences(
-                self._human(task, condition), self.context.task_def(task)))
-            return ERTC(source, name=name, **self.context.ertc_settings())
-        if name == "ERTC-line":
-            return ERTC(None, name=name, **self.context.ertc_settings())
-        if name == "ERTC-RRTC":
+        """The planner object called ``name`` for a task and condition
+        (:func:`~ertchd.bench._planners.make_planner`, from this context's files)."""
+        need = planner_inputs(name)
+        channel = CHANNEL_OF_CONDITION[condition] if need.database == "human" or need.gmr else None
+        database = gmr = None
+        if need.database == "human":
+            database = self._human(task, condition)
+            if need.query:  # building the query source fits the DMPs: once per task and condition
+                human = database
+                database = self._memo(("query", task, condition), lambda: experience_source(
+                    name, human, self.context.task_def(task)))
+        elif need.database == "rrtc":
             try:
                 path = self.context.rrtc_databases[task]
             except KeyError:
                 raise KeyError(f"no RRT-Connect experience database for {task}") from None
-            return ERTC(self._database(path), name=name, **self.context.ertc_settings())
-        if name == "GMR-RRT":
-            key = f"{task}/{CHANNEL_OF_CONDITION[condition]}"
+            database = self._database(path)
+        elif need.gmr == "experiences":
+            key = f"{task}/{channel}"
             path = self.context.gmr_models.get(key)
             gmr = self._memo(("gmr", key), lambda: load_gmr(
-                path, task=task, source="experiences", channel=CHANNEL_OF_CONDITION[condition]
-            ) if path else fit_gmr(
-                self._human(task, condition), self.context.gmr_components))
-            return GMRRRT(gmr, name=name)
-        if name == "GMR-RRT-demos":
-            key = f"{task}/{CHANNEL_OF_CONDITION[condition]}"
+                path, task=task, source="experiences", channel=channel
+            ) if path else fit_gmr(self._human(task, condition), self.context.gmr_components))
+        elif need.gmr == "demonstrations":
+            key = f"{task}/{channel}"
             try:
                 path = self.context.gmr_demo_models[key]
             except KeyError:
                 raise KeyError(f"no GMR-RRT-demos model for {key}: the experiences stage writes "
                                "gmr_demos.npz unless every demonstration was dropped (its "
                                "generation.json says why)") from None
-            return GMRRRT(self._memo(("gmr-demos", key), lambda: load_gmr(
-                path, task=task, source="demonstrations", channel=CHANNEL_OF_CONDITION[condition])),
-                name=name)
-        if name == "RRT-Connect":
-            return RRTConnect(name=name)
-        if name.startswith("OMPL-"):
-            return OMPLPlanner(name[5:], name=name)
-        raise ValueError(f"unknown planner {name!r}; known: {', '.join(PLANNERS)}")
+            gmr = self._memo(("gmr-demos", key), lambda: load_gmr(
+                path, task=task, source="demonstrations", channel=channel))
+        return make_planner(name, database=database, gmr=gmr, ertc=self.context.ertc_settings())
 
     def __call__(self, spec: TrialSpec) -> dict[str, Any]:
         problem = self.problem(spec.task, spec.condition, spec.problem_index)

@@ -49,18 +49,14 @@ import numpy as np
 
 from ertchd._io import file_digest, replace_folder
 from ertchd._seeds import stream_generator
-from ertchd.bench._execute import TrialContext
+from ertchd.bench._planners import PLANNER_INPUTS, experience_source, make_planner, planner_inputs
 from ertchd.bench._profiles import PLANNERS
-from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError, QueryExperiences, load_gmr
+from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError, load_gmr
 from ertchd.planners import (
-    ERTC,
-    GMRRRT,
     JointSpace,
-    OMPLPlanner,
     PathSimplifier,
     PlanStatus,
     Problem,
-    RRTConnect,
     SimplifySettings,
     check_time_limit,
     joint_travel,
@@ -83,13 +79,14 @@ from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
 
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
-DATABASE_SOURCE = {"ERTC-HD": "human", "ERTC-HD-query": "human", "ERTC-RRTC": "rrtc"}
-"""Experience source each database-driven planner needs (``ExperienceDatabase.sources``)."""
+DATABASE_SOURCE = {n: i.database for n, i in PLANNER_INPUTS.items() if i.database is not None}
+"""Experience source each database-driven planner needs (``ExperienceDatabase.sources``;
+:data:`~ertchd.bench._planners.PLANNER_INPUTS`)."""
 #: The planners that take ``--gmr`` and the model file each expects (both in the same format):
 #: GMR-RRT's is fitted to the experiences (the paper), GMR-RRT-demos' to the demonstrations.
 GMR_MODEL_FILE = {"GMR-RRT": "gmr.npz", "GMR-RRT-demos": "gmr_demos.npz"}
 #: What each one's model must be fitted from (``ertchd.experience.gmr_provenance``'s source).
-GMR_MODEL_SOURCE = {"GMR-RRT": "experiences", "GMR-RRT-demos": "demonstrations"}
+GMR_MODEL_SOURCE = {n: i.gmr for n, i in PLANNER_INPUTS.items() if i.gmr is not None}
 
 
 class PlanQueryError(ValueError):
@@ -308,19 +305,24 @@ def _load_database(path: Any, planner: str, task: str) -> tuple[Any, dict[str, A
 
 def _make_planner(name: str, database: Any, gmr: Any, tdef: Any,
                   notes: list[str]) -> tuple[Any, dict[str, Any] | None]:
+    """The query's planner (:func:`~ertchd.bench._planners.make_planner`) from the user's
+    ``database`` and ``gmr`` files, loaded and checked here with messages naming the options;
+    an input the planner does not take is dropped with a note (ERTC-line's database is refused:
+    it would read as planning with it).  Returns the planner and the record of its input file."""
     if name not in PLANNERS:
         raise PlanQueryError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
     task = tdef.name
-    if name in DATABASE_SOURCE:
+    need = planner_inputs(name)
+    if need.database is not None:
         if gmr is not None:
             notes.append(f"{name} does not use a GMR model; --gmr ignored")
         db, info = _load_database(database, name, task)
-        if name == "ERTC-HD-query":
+        if need.query:
             try:
-                db = QueryExperiences(db, tdef)
+                db = experience_source(name, db, tdef)
             except ValueError as exc:
                 raise PlanQueryError(f"database {database}: {exc}") from None
-        return ERTC(db, name=name, **TrialContext().ertc_settings()), info
+        return make_planner(name, database=db), info
     if name == "ERTC-line":
         if database is not None:
             raise PlanQueryError("ERTC-line is ERTC without experience (the straight joint-space "
@@ -328,12 +330,11 @@ def _make_planner(name: str, database: Any, gmr: Any, tdef: Any,
                                  "to plan with one")
         if gmr is not None:
             notes.append(f"{name} does not use a GMR model; --gmr ignored")
-        return ERTC(None, name=name, **TrialContext().ertc_settings()), None
-    uses_gmr = name in GMR_MODEL_FILE
-    for given, what in ((database, "database"), (gmr if not uses_gmr else None, "GMR model")):
+        return make_planner(name), None
+    for given, what in ((database, "database"), (gmr if need.gmr is None else None, "GMR model")):
         if given is not None:
             notes.append(f"{name} does not use a {what}; ignored")
-    if uses_gmr:
+    if need.gmr is not None:
         file = GMR_MODEL_FILE[name]
         if gmr is None:
             raise PlanQueryError(f"{name} needs its mixture model: give --gmr {file} (written by "
@@ -345,17 +346,14 @@ def _make_planner(name: str, database: Any, gmr: Any, tdef: Any,
         if not p.is_file():
             raise PlanQueryError(f"GMR model {p} does not exist; give {file} from `ertchd experiences`")
         try:
-            model = load_gmr(p, task=task, source=GMR_MODEL_SOURCE[name])
+            model = load_gmr(p, task=task, source=need.gmr)
         except ValueError as exc:
             raise PlanQueryError(str(exc)) from None
-        return GMRRRT(model, name=name), {"path": str(p), "sha256": file_digest(p), "kind": "gmr",
-                                          "fitted_from": model.fitted_from}
-    if name == "RRT-Connect":
-        return RRTConnect(name=name), None
-
+        return make_planner(name, gmr=model), {"path": str(p), "sha256": file_digest(p),
+                                               "kind": "gmr", "fitted_from": model.fitted_from}
     try:
-        return OMPLPlanner(name[5:], name=name), None
-    except (ImportError, ValueError) as exc:
+        return make_planner(name), None
+    except (ImportError, ValueError) as exc:  # only OMPL's planners can fail here
         raise PlanQueryError(f"{name} is not available ({exc}); install OMPL's Python bindings "
                              "or choose RRT-Connect") from None
 
@@ -570,7 +568,7 @@ def plan_query(scene: Any, start: Any, goal: Any = None, *, out: str | os.PathLi
         required for those two.
     planner : str
         One of :data:`ertchd.bench._profiles.PLANNERS`; ERTC planners use the benchmark's settings
-        (``TrialContext().ertc_settings()``).
+        (:func:`~ertchd.bench._planners.default_ertc_settings`).
     time_limit : float, optional
         Seconds; default the task's (60 / 20 / 60 s).
     seed : int
