@@ -58,7 +58,7 @@ from ertchd.planners._gmr import _logsumexp
 from ertchd.robot import JOINT_LIMITS
 from ertchd.stages import experiences_stage, feature_stage
 from ertchd.tasks import TASK_NAMES, problem_set
-from ertchd.world import PathAuditor, World, planner_problem
+from ertchd.world import World, solve_in_scene
 
 PLANNERS = ("GMR-RRT", "GMR-RRT-demos")
 PHASES = ("cv", "capped", "limit", "fractions")
@@ -111,8 +111,7 @@ def run(planner: GMRRRT | None, p: Any, limit: float, seed: int, cap: int | None
     if planner is None:  # no model: a failure without a search
         return {"ok": False, "solved": False, "valid": None, "iterations": 0, "time_s": 0.0,
                 "goal_distance": None, "no_model": True}
-    with World(p.scene) as world, PathAuditor(p.scene) as auditor:
-        r = planner.solve(planner_problem(p, world, auditor), limit, seed, max_iterations=cap)
+    r = solve_in_scene(p, planner, limit, seed, max_iterations=cap).result
     ok = bool(r.solved and r.path_valid)
     return {"ok": ok, "solved": bool(r.solved), "valid": r.path_valid, "iterations": int(r.iterations),
             "time_s": float(r.planning_time), "goal_distance": r.info.get("goal_distance")}

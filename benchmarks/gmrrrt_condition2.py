@@ -57,7 +57,7 @@ from ertchd.planners import GMRRRT, GaussianMixtureRegression
 from ertchd.planners._gmrrrt import SAMPLING_RULES, GMRSampler
 from ertchd.robot import JOINT_LIMITS
 from ertchd.tasks import TASK_NAMES, problem_set
-from ertchd.world import PathAuditor, World, planner_problem
+from ertchd.world import World, solve_in_scene
 
 HEARTBEAT_S = 30.0
 END_PHASE = 0.9
@@ -169,12 +169,7 @@ def diagnostics(model: TaskModel, problem: Any, rules: list[str], rng: np.random
 
 
 def run_trial(planner: GMRRRT, problem: Any, time_limit: float, seed: int) -> dict[str, Any]:
-    with World(problem.scene) as world:
-        auditor = PathAuditor(problem.scene)
-        try:
-            res = planner.solve(planner_problem(problem, world, auditor), time_limit, seed)
-        finally:
-            auditor.close()
+    res = solve_in_scene(problem, planner, time_limit, seed).result
     info = res.info
     nodes = max(res.tree_sizes[0] - 1, 1)
     return {"success": bool(res.solved and res.path_valid), "solved": bool(res.solved),

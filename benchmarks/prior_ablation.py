@@ -35,7 +35,7 @@ from ertchd.bench._planners import default_ertc_settings, make_planner
 from ertchd.bench._profiles import ERTC_RADIUS
 from ertchd.experience import ExperienceDatabase, quality_summary
 from ertchd.tasks import VALIDATION_STREAM, get_task, problem_set
-from ertchd.world import PathAuditor, World, planner_problem
+from ertchd.world import PlanningScene, World
 
 PLANNERS = ("ERTC-HD", "ERTC-HD-query", "ERTC-line")
 
@@ -75,16 +75,16 @@ def run(dbs: dict[str, Path], n: int, seed: int, max_iterations: int | None,
             planner = _planner(name, db, task, radius)
             times, ok_t, solved, prefix, sources, costs, capped = [], [], 0, [], [], [], 0
             for i, p in enumerate(probs):
-                with World(p.scene) as world, PathAuditor(p.scene) as auditor:
-                    kw = {"max_iterations": max_iterations} if max_iterations else {}
-                    res = planner.solve(planner_problem(p, world, auditor), limit, seed=1000 + i, **kw)
+                with PlanningScene(p.scene) as scene:
+                    res = scene.solve(planner, p, limit, 1000 + i,
+                                      max_iterations=max_iterations or None).result
                     ok = bool(res.solved and res.path_valid)
                     solved += ok
                     times.append(res.planning_time if ok else limit)
                     if ok:
                         ok_t.append(res.planning_time)
                     if "mapped_experience" in res.info:
-                        prefix.append(_valid_prefix(world, res.info["mapped_experience"]))
+                        prefix.append(_valid_prefix(scene.world, res.info["mapped_experience"]))
                     sources.append(res.info.get("experience_source"))
                     capped += bool(max_iterations) and res.iterations >= max_iterations
                     costs.append(res.info.get("selection_cost"))

@@ -32,19 +32,16 @@ def _trial(args: tuple[str, int, int]) -> dict:
     task, index, seed = args
     from ertchd.planners import OMPLPlanner
     from ertchd.tasks import get_task, problem_set
-    from ertchd.world import PathAuditor, World, planner_problem
+    from ertchd.world import solve_in_scene
 
     p = problem_set(task, "condition2").problems[index]
-    with World(p.scene) as world:
-        auditor = PathAuditor(p.scene)
-        res = OMPLPlanner("RRTConnect").solve(planner_problem(p, world, auditor),
-                                              get_task(task).time_limit, seed)
-        auditor.close()
-        return {"task": task, "problem": p.id, "seed": seed, "status": res.status.name,
-                "solved": res.solved, "time": res.planning_time,
-                "world_state_checks": world.counters.states,
-                "motion_checks": world.counters.motions, "path_valid": res.path_valid,
-                "tree_sizes": list(res.tree_sizes)}
+    solve = solve_in_scene(p, OMPLPlanner("RRTConnect"), get_task(task).time_limit, seed)
+    res = solve.result
+    return {"task": task, "problem": p.id, "seed": seed, "status": res.status.name,
+            "solved": res.solved, "time": res.planning_time,
+            "world_state_checks": solve.counts.states,
+            "motion_checks": solve.counts.motions, "path_valid": res.path_valid,
+            "tree_sizes": list(res.tree_sizes)}
 
 
 def main() -> None:

@@ -17,7 +17,6 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ertchd._seeds import stream_generator
 from ertchd.bench._metrics import measures_from_result, simplified_measures
 from ertchd.bench._planners import experience_source, make_planner, planner_inputs
 from ertchd.bench._profiles import ERTC_MAX_FRAC, ERTC_MIN_FRAC, ERTC_RADIUS
@@ -25,7 +24,7 @@ from ertchd.bench._specs import TrialSpec
 from ertchd.experience import ExperienceDatabase, fit_gmr, load_gmr
 from ertchd.planners import PathSimplifier
 from ertchd.tasks import get_task, problem_set, task_from_scene
-from ertchd.world import PathAuditor, SceneSpec, World, planner_problem
+from ertchd.world import SceneSpec, solve_in_scene
 
 CHANNEL_OF_CONDITION = {"condition1": "rgb", "condition2": "mocap"}
 """Which demonstration channel each condition learns from."""
@@ -219,15 +218,11 @@ class TrialExecutor:
             raise ValueError(f"trial {spec.key}: problem #{spec.problem_index} is {problem.id}, "
                              f"not {spec.problem_id} (different problem seed?)")
         planner = self.planner(spec.planner, spec.task, spec.condition)
-        with (World(problem.scene, fast=self.context.fast_checker) as world,
-              PathAuditor(problem.scene) as auditor):
-            query = planner_problem(problem, world, auditor)
-            result = planner.solve(query, spec.time_limit, spec.seed)
-            row = measures_from_result(result, world.counters.states, world.counters.motions)
-            if self.context.simplify and result.solved and result.path is not None \
-                    and result.path_valid:
-                # Outside the timed solve and after the planning counts were read.
-                simplified = PathSimplifier().simplify(
-                    query, result.path, stream_generator(spec.seed, "paths/simplify"))
-                row |= simplified_measures(simplified)
-            return row
+        # The simplification runs outside the timed solve and after the planning counts were read.
+        solve = solve_in_scene(problem, planner, spec.time_limit, spec.seed,
+                               fast=self.context.fast_checker,
+                               simplifier=PathSimplifier() if self.context.simplify else None)
+        row = measures_from_result(solve.result, solve.counts.states, solve.counts.motions)
+        if solve.simplified is not None:
+            row |= simplified_measures(solve.simplified)
+        return row

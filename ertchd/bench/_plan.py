@@ -48,7 +48,6 @@ from typing import Any
 import numpy as np
 
 from ertchd._io import file_digest, replace_folder
-from ertchd._seeds import stream_generator
 from ertchd.bench._planners import PLANNER_INPUTS, experience_source, make_planner, planner_inputs
 from ertchd.bench._profiles import PLANNERS
 from ertchd.experience import ExperienceDatabase, ExperienceDatabaseError, load_gmr
@@ -75,7 +74,7 @@ from ertchd.tasks import (
     shipped_scenes,
     task_from_scene,
 )
-from ertchd.world import PathAuditor, SceneSpec, SceneSpecError, World
+from ertchd.world import PlanningScene, SceneSpec, SceneSpecError
 
 EXIT_CODES: dict[str, int] = {"solved": 0, "bad_input": 2, "no_path": 3, "recheck_failed": 4}
 """Exit code of each outcome of :func:`plan_query`."""
@@ -421,10 +420,11 @@ def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
            fast_checker: bool, notes: list[str], cap: int | None = None,
            simplifier: PathSimplifier | None = None
            ) -> tuple[Any, np.ndarray, int | None, dict[str, int], Any]:
-    """Plan once in ``spec``: check start and goal (or solve the goal pose's IK) in the
-    planning :class:`~ertchd.world.World`, then solve with the :class:`~ertchd.world.PathAuditor`
-    re-checking the path; simplify a path that passed with ``simplifier`` (random choices from
-    the ``paths/simplify`` stream of ``seed``), the auditor re-checking the simplified path.
+    """Plan once in ``spec`` (:class:`~ertchd.world.PlanningScene`): check start and goal (or
+    solve the goal pose's IK) in the planning :class:`~ertchd.world.World`, then solve with the
+    :class:`~ertchd.world.PathAuditor` re-checking the path; simplify a path that passed with
+    ``simplifier`` (random choices from the ``paths/simplify`` stream of ``seed``), the auditor
+    re-checking the simplified path.
 
     Returns
     -------
@@ -445,7 +445,8 @@ def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
     PlanQueryError
         Start or goal in collision, or an unreachable goal pose (:func:`_goal_from_pose`).
     """
-    with World(spec, fast=fast_checker) as world:
+    with PlanningScene(spec, fast=fast_checker) as scene:
+        world = scene.world
         if not world.is_valid(q_start):
             raise PlanQueryError(f"the start configuration is in collision "
                                  f"({_contacts_text(world, q_start)}); give a collision-free start")
@@ -455,19 +456,14 @@ def _solve(spec: SceneSpec, task: str, planner: Any, q_start: np.ndarray,
         elif not world.is_valid(q_goal):
             raise PlanQueryError(f"the goal configuration is in collision "
                                  f"({_contacts_text(world, q_goal)}); give a collision-free goal")
-        world.counters.reset()  # count the planner's checks only
-        with PathAuditor(spec) as auditor:
-            problem = Problem(JointSpace(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]), q_start, q_goal,
-                              world, world, name=f"{task}/query", recheck_validity=auditor,
-                              recheck_motion=auditor)
-            res = planner.solve(problem, limit, seed, max_iterations=cap)
-            counters = {"states": world.counters.states, "motions": world.counters.motions,
-                        "fast": world.counters.fast, "fallback": world.counters.fallback}
-            simplified = None
-            if simplifier is not None and res.solved and res.path is not None and res.path_valid:
-                simplified = simplifier.simplify(problem, res.path,
-                                                 stream_generator(seed, "paths/simplify"))
-    return res, q_goal, goal_branch, counters, simplified
+        problem = Problem(JointSpace(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]), q_start, q_goal,
+                          world, world, name=f"{task}/query", recheck_validity=scene.auditor,
+                          recheck_motion=scene.auditor)
+        solve = scene.solve(planner, problem, limit, seed, max_iterations=cap, simplifier=simplifier)
+    counts = solve.counts
+    counters = {"states": counts.states, "motions": counts.motions, "fast": counts.fast,
+                "fallback": counts.fallback}
+    return solve.result, q_goal, goal_branch, counters, solve.simplified
 
 
 def _auditor_record(res: Any) -> dict[str, Any] | None:

@@ -4,7 +4,7 @@ The tasks built from these scenes, and the problems posed in them, are :mod:`ert
 """
 
 from ertchd.world._auditor import PathAuditor
-from ertchd.world._planning import planner_problem
+from ertchd.world._planning import PlanningScene, SceneSolve, planner_problem, solve_in_scene
 from ertchd.world._pybullet_scene import held_object_clearance
 from ertchd.world._render import render_scene
 from ertchd.world._spec import (
@@ -23,6 +23,8 @@ __all__ = [
     "ConfigurationError",
     "HeldObject",
     "PathAuditor",
+    "PlanningScene",
+    "SceneSolve",
     "SceneSpec",
     "SceneSpecError",
     "Shape",
@@ -32,5 +34,6 @@ __all__ = [
     "held_object_clearance",
     "planner_problem",
     "render_scene",
+    "solve_in_scene",
     "spec_vector",
 ]
