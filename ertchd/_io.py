@@ -1,5 +1,11 @@
 """Files: the one atomic writer and the one file digest of the library.
 
+Digests (:func:`file_digest`, :func:`files_digest`, :func:`path_digest`) are SHA-256 of the
+bytes as read from disk, a folder's as each file's relative path then its bytes: the store's
+entries, a run's ``outputs.json``, the trial specs' names and the digests of the library's
+source all hash files this one way, so the same file gives the same digest wherever it is
+asked for.
+
 Every output is written to a hidden temporary sibling and moved into place with
 ``os.replace``, so a reader sees the old file or the new one, never half of one, and a writer
 that fails (or is interrupted) leaves nothing behind.  Temporary names are
@@ -21,15 +27,15 @@ import shutil
 import stat
 import tempfile
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 __all__ = ["FolderListing", "atomic_path", "atomic_write_json", "atomic_write_text", "file_digest",
-           "file_kind", "is_temp_name", "list_folder", "remove_leftovers", "remove_temps", "replace_folder",
-           "temp_sibling"]
+           "file_kind", "files_digest", "is_temp_name", "list_folder", "path_digest", "remove_leftovers",
+           "remove_temps", "replace_folder", "temp_sibling"]
 
 
 def _umask() -> int:
@@ -157,6 +163,41 @@ def file_digest(path: str | os.PathLike[str], algorithm: str = "sha256") -> str:
     """Hex digest of a file's bytes (:func:`hashlib.file_digest`, read in blocks)."""
     with open(path, "rb") as fh:
         return hashlib.file_digest(fh, algorithm).hexdigest()
+
+
+def files_digest(root: str | os.PathLike[str], files: Iterable[str | os.PathLike[str]]) -> str:
+    """SHA-256 (hex) over ``files`` in the order given: each file's path relative to ``root``,
+    then its bytes (read in blocks).
+
+    The caller chooses and orders the files (sorted, for a digest independent of the listing
+    order); :func:`path_digest` is the digest of a whole folder.
+    """
+    root = Path(root)
+    h = hashlib.sha256()
+    for f in files:
+        f = Path(f)
+        h.update(str(f.relative_to(root)).encode())
+        with open(f, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    return h.hexdigest()
+
+
+def path_digest(path: str | os.PathLike[str], skip: frozenset[str] = frozenset()) -> str:
+    """SHA-256 (hex) of a file (:func:`file_digest`), or of a folder's files at every depth
+    (:func:`files_digest`, sorted by path).
+
+    Parameters
+    ----------
+    path : path
+        A file or a folder.
+    skip : frozenset of str
+        Suffixes of files left out of a folder's digest (e.g. ``{".rrd"}``).
+    """
+    path = Path(path)
+    if path.is_file():
+        return file_digest(path)
+    return files_digest(path, sorted(p for p in path.rglob("*") if p.is_file() and p.suffix not in skip))
 
 
 def remove_temps(folder: str | os.PathLike[str]) -> list[Path]:

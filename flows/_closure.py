@@ -55,7 +55,6 @@ report's "code" line.
 from __future__ import annotations
 
 import ast
-import hashlib
 import inspect
 import textwrap
 from collections.abc import Callable, Iterable
@@ -63,6 +62,8 @@ from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
+
+from ertchd._io import files_digest
 
 PACKAGE = "ertchd"
 
@@ -262,8 +263,4 @@ def closure_digest(requests: tuple[Request, ...], root: str | Path | None = None
         As for :func:`import_closure`.
     """
     walk = _walk(tuple(requests), Path(root) if root is not None else None)
-    h = hashlib.sha256()
-    for f in walk.files():
-        h.update(str(f.relative_to(walk.root)).encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return files_digest(walk.root, walk.files())[:16]

@@ -32,9 +32,10 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from ertchd._io import path_digest
 from ertchd._paths import safe_child
 from flows._address import is_object_store, local_root, store_fs
-from flows._refs import FileRef, output_files, sha256_path
+from flows._refs import FileRef, output_files
 
 
 def object_location(local: Path, address: str | None = None) -> tuple[Any, str, str] | None:
@@ -84,13 +85,13 @@ def upload_entry(final: str | os.PathLike, address: str | None = None) -> str | 
         raise ValueError(f"{final}: store entries are folders")
     files = {}
     for name in output_files(FileRef.of(final)):
-        files[name] = sha256_path(final / name)
+        files[name] = path_digest(final / name)
         fs.put_file(str(final / name), f"{prefix}/{name}")
     existing = _remote_manifest(fs, root, rel)
     if existing is not None:  # another writer finished first: its entry stands
         fs.rm(prefix, recursive=True)
         return f"{root}/{rel}/{existing['prefix']}"
-    fs.pipe_file(f"{root}/{rel}.json", json.dumps({"prefix": token, "sha256": sha256_path(final),
+    fs.pipe_file(f"{root}/{rel}.json", json.dumps({"prefix": token, "sha256": path_digest(final),
                                                    "files": files}).encode())
     return prefix
 
@@ -119,7 +120,7 @@ def fetch_entry(final: str | os.PathLike, work: str | os.PathLike, address: str 
             dst = safe_child(work, name, what="file name in the object store's manifest")
             dst.parent.mkdir(parents=True, exist_ok=True)
             fs.get_file(f"{prefix}/{name}", str(dst))
-            if sha256_path(dst) != digest:
+            if path_digest(dst) != digest:
                 raise ValueError(name)
     except (OSError, ValueError):
         shutil.rmtree(work, ignore_errors=True)

@@ -16,8 +16,8 @@ import stat
 from pathlib import Path
 from typing import Any
 
-from ertchd._io import atomic_write_json, file_kind, list_folder
-from flows._refs import output_files, sha256_path
+from ertchd._io import atomic_write_json, file_kind, list_folder, path_digest
+from flows._refs import output_files
 from flows._rundir import LOCK_NAME, RUN_MARKER, RunFolderError, RunMarker, owned_paths
 
 OUTPUTS_NAME = "outputs.json"
@@ -171,7 +171,7 @@ def verify_run(run_dir: str | os.PathLike) -> tuple[int, list[str]]:
                 continue  # reported above
             if key not in present:
                 problems.append(f"missing: {rel}")
-            elif sha256_path(run_dir / key) != digest:
+            elif path_digest(run_dir / key) != digest:
                 problems.append(f"changed: {rel} (SHA-256 differs from {OUTPUTS_NAME})")
         listed = {Path(rel).as_posix() for rel in files} | {OUTPUTS_NAME, RUN_MARKER, LOCK_NAME}
         problems += [f"extra: {rel} (not listed in {OUTPUTS_NAME}; remove it or rerun the run)"
@@ -184,7 +184,7 @@ def verify_run(run_dir: str | os.PathLike) -> tuple[int, list[str]]:
             continue
         if not target.exists():
             problems.append(f"missing: {name}")
-        elif sha256_path(target) != (ref.get("sha256") if isinstance(ref, dict) else None):
+        elif path_digest(target) != (ref.get("sha256") if isinstance(ref, dict) else None):
             problems.append(f"changed: {name} (SHA-256 differs from {OUTPUTS_NAME})")
     return len(outputs), problems
 
@@ -250,7 +250,7 @@ def publish_run(run_dir: str | os.PathLike, refs: dict[str, Any], states: dict[s
                 (run_dir / parent).rmdir()  # only if empty: never a folder holding other files
             except OSError:
                 break
-    files = {rel: sha256_path(run_dir / rel) for rel in sorted(sources)}
+    files = {rel: path_digest(run_dir / rel) for rel in sorted(sources)}
     doc = {"outputs": {k: dataclasses.asdict(v) for k, v in refs.items()}, "stages": states, "files": files}
     atomic_write_json(run_dir / OUTPUTS_NAME, doc, allow_nan=True)
     marker.owned = sorted(set(sources) | {OUTPUTS_NAME})

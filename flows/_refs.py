@@ -20,31 +20,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from ertchd._io import is_temp_name
+from ertchd._io import files_digest, is_temp_name, path_digest
 
 NOT_REPRODUCIBLE_SUFFIXES = frozenset({".rrd"})
 """Outputs whose bytes differ between two runs on the same inputs: Rerun recordings (their
 chunk and row ids are time-based).  Nothing downstream reads them, so they are left out of
 :attr:`FileRef.data_sha256`, the digest downstream cache keys use."""
-
-
-def sha256_path(path: Path, skip: frozenset[str] = frozenset()) -> str:
-    """SHA-256 of a file, or of a folder's files (names and contents, sorted).
-
-    ``skip``: suffixes of files left out of a folder's digest (e.g.
-    :data:`NOT_REPRODUCIBLE_SUFFIXES`).
-    """
-    h = hashlib.sha256()
-    path = Path(path)
-    files = [path] if path.is_file() else sorted(p for p in path.rglob("*")
-                                                 if p.is_file() and p.suffix not in skip)
-    for f in files:
-        if path.is_dir():
-            h.update(str(f.relative_to(path)).encode())
-        with open(f, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-    return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -66,7 +47,7 @@ class FileRef:
         p = Path(path).resolve()
         if not p.exists():
             raise FileNotFoundError(f"stage output {p} was not written")
-        return FileRef(str(p), sha256_path(p), sha256_path(p, skip=NOT_REPRODUCIBLE_SUFFIXES))
+        return FileRef(str(p), path_digest(p), path_digest(p, skip=NOT_REPRODUCIBLE_SUFFIXES))
 
     @property
     def key(self) -> str:
@@ -78,7 +59,7 @@ class FileRef:
         """True when the file still exists with the recorded content (a cached result whose
         file was deleted or corrupted is recomputed)."""
         p = Path(self.path)
-        return p.exists() and sha256_path(p) == self.sha256
+        return p.exists() and path_digest(p) == self.sha256
 
 
 def output_files(ref: FileRef) -> list[str]:
@@ -100,12 +81,8 @@ def library_digest() -> str:
     import ertchd
 
     root = Path(ertchd.__file__).parent
-    h = hashlib.sha256()
-    for f in sorted(root.rglob("*")):
-        if f.is_file() and f.suffix in {".py", ".urdf", ".json"} and "__pycache__" not in f.parts:
-            h.update(str(f.relative_to(root)).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return files_digest(root, (f for f in sorted(root.rglob("*")) if f.is_file() and f.suffix in
+                               {".py", ".urdf", ".json"} and "__pycache__" not in f.parts))[:16]
 
 
 def stage_key(stage: str, code: str, **inputs: Any) -> str:

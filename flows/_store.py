@@ -33,10 +33,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ertchd._io import remove_leftovers
+from ertchd._io import path_digest, remove_leftovers
 from flows._entry_lock import EntryLock
 from flows._object_store import fetch_entry, object_location, upload_entry
-from flows._refs import FileRef, sha256_path
+from flows._refs import FileRef
 
 
 class EntryComplete(Exception):  # noqa: N818  (a signal, not an error)
@@ -249,7 +249,7 @@ def publish_dir(tmp: Path, final: Path) -> Path:
         shutil.rmtree(manifest, ignore_errors=True)
     part = manifest.with_name(f"{manifest.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
     try:
-        part.write_text(json.dumps({"sha256": sha256_path(final)}))
+        part.write_text(json.dumps({"sha256": path_digest(final)}))
         os.replace(part, manifest)
     except BaseException:  # a full disk, a kill: no half-written manifest stays behind
         part.unlink(missing_ok=True)

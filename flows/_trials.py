@@ -11,7 +11,6 @@ one run at a time per trial folder.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import os
 import time
 from pathlib import Path
@@ -24,6 +23,7 @@ from prefect.futures import as_completed
 from prefect.task_runners import ThreadPoolTaskRunner
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
+from ertchd._io import file_digest
 from ertchd._progress import report_progress
 from flows._cache import portable
 from flows._entry_lock import EntryLock
@@ -54,7 +54,7 @@ def write_specs(specs: list, root: Path) -> FileRef:
     tmp = root / f".specs.{os.getpid()}-{time.monotonic_ns()}.tmp"
     try:
         frame.write_parquet(tmp, statistics=False)
-        digest = hashlib.sha256(tmp.read_bytes()).hexdigest()
+        digest = file_digest(tmp)
         final = root / f"{digest[:16]}.parquet"
         os.replace(tmp, final)
     except BaseException:  # a full disk, a kill: no temp file left in the store

@@ -19,7 +19,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -34,7 +33,7 @@ from numpy.typing import ArrayLike
 from ertchd._io import atomic_path
 from ertchd._seeds import stream_seed
 from ertchd.dmp import DMP
-from ertchd.experience._database import ExperienceDatabase
+from ertchd.experience._database import ExperienceDatabase, array_digest
 from ertchd.experience._generate import GenerationResult, generate_experiences
 from ertchd.feature import N_POINTS
 from ertchd.planners import GaussianMixtureRegression, RRTConnect
@@ -283,7 +282,7 @@ def gmr_provenance(task: str, channel: str, source: str, paths: ArrayLike) -> di
         array's shape and bytes: the same paths give the same digest on any machine).
     """
     arr = np.ascontiguousarray(paths, dtype=np.float64)
-    digest = hashlib.sha256(repr(arr.shape).encode() + arr.tobytes()).hexdigest()
+    digest = array_digest(arr)
     return {"task": str(task), "channel": str(channel), "source": str(source),
             "n_paths": int(arr.shape[0]), "paths_sha256": digest}
 

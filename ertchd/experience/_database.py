@@ -71,10 +71,24 @@ def content_hash(paths: NDArray[np.float64], starts: NDArray[np.float64], goals:
     labels as JSON (independent of the Parquet encoding)."""
     h = hashlib.sha256()
     for a in (paths, starts, goals):
-        arr = np.ascontiguousarray(a, dtype="<f8")
-        h.update(str(arr.shape).encode())
-        h.update(arr.tobytes())
+        _update_array(h, a)
     h.update(json.dumps([list(sources), list(tasks), list(channels), list(seeds)]).encode())
+    return h.hexdigest()
+
+
+def _update_array(h: Any, a: ArrayLike) -> None:
+    """Feed an array to hash ``h`` as its shape's text, then its values as little-endian
+    float64: the same numbers give the same digest on any machine and in any memory layout."""
+    arr = np.ascontiguousarray(a, dtype="<f8")
+    h.update(str(arr.shape).encode())
+    h.update(arr.tobytes())
+
+
+def array_digest(a: ArrayLike) -> str:
+    """SHA-256 (hex) of an array's shape and float64 values (as :func:`content_hash` hashes
+    each of its arrays)."""
+    h = hashlib.sha256()
+    _update_array(h, a)
     return h.hexdigest()
 
 
