@@ -5,17 +5,31 @@ call these same functions; each writes its outputs and its recordings (Rerun ``.
 MCAP, in ``out/recordings/``) below the folder it is given and reports its counts with
 :func:`ertchd._progress.report_progress`.
 
-=============================  ==============================================================
-stage                          writes below ``out``
-=============================  ==============================================================
-:func:`demonstrations_stage`   ``demos/`` (the built-in synthetic demonstrations), recordings
-:func:`user_demonstrations_stage`  ``demos/`` (a user's videos or tracks files), recordings
-:func:`feature_stage`          ``feature.npz`` (mean (101, 5), per demo, raw, gaps, DMP
-                               rollouts), ``dmp.npz``, recordings
-:func:`experiences_stage`      ``database.parquet`` (ERTC-HD), ``gmr.npz`` (GMR-RRT),
-                               ``gmr_demos.npz`` (GMR-RRT-demos), ``generation.json``,
-                               recordings
-=============================  ==============================================================
+===================================================  ========================================
+stage                                                writes below ``out``
+===================================================  ========================================
+:func:`demonstrations_stage`                         ``demos/`` (the built-in synthetic
+                                                     demonstrations), recordings
+:func:`user_demonstrations_stage`                    ``demos/`` (a user's videos or tracks
+                                                     files), recordings
+:func:`feature_stage`                                ``feature.npz`` (mean (101, 5), per demo,
+                                                     raw, gaps, DMP rollouts), ``dmp.npz``,
+                                                     recordings
+:func:`experiences_stage`                            ``database.parquet`` (ERTC-HD), ``gmr.npz``
+                                                     (GMR-RRT), ``gmr_demos.npz``
+                                                     (GMR-RRT-demos), ``generation.json``,
+                                                     recordings
+:func:`rrtc_experiences_stage`                       ``database.parquet`` (ERTC-RRTC),
+                                                     ``build.json``
+:func:`ertchd.bench.report_stage`                    ``report.md``, figures, tables, Planner
+                                                     Arena database, OMPL logs, recordings
+:func:`ertchd.bench.plans_stage`                     ``plan_<task>.{rrd,mcap}``, ``plans.json``
+===================================================  ========================================
+
+The trials between the experiences and the report are :func:`ertchd.bench.run_trials`.  The
+report and the plans live in :mod:`ertchd.bench` and are not imported here: a stage's cache key
+digests the code it imports (``flows._closure``), and through this module every stage here
+would import the benchmark's code, so an edit of the report would rerun the demonstrations.
 """
 
 from __future__ import annotations
@@ -26,11 +40,13 @@ from typing import Any
 
 import numpy as np
 
-from ertchd._progress import report_progress
+from ertchd._progress import finish_progress, report_progress
 from ertchd.demo import DemoDataError, import_user_demonstrations, load_demonstrations, record_demonstrations
 from ertchd.experience import (
     DemoPathsError,
+    RRTCBuildReport,
     build_human_database,
+    build_rrtc_database,
     demo_joint_paths,
     fit_demo_gmr,
     fit_feature_dmp,
@@ -48,8 +64,8 @@ from ertchd.record import (
 from ertchd.tasks import build_scene, get_task, task_frame, task_from_scene
 from ertchd.world import SceneSpec
 
-__all__ = ["demonstrations_stage", "experiences_stage", "feature_stage", "task_from_scene_text",
-           "user_demonstrations_stage"]
+__all__ = ["demonstrations_stage", "experiences_stage", "feature_stage", "rrtc_experiences_stage",
+           "task_from_scene_text", "user_demonstrations_stage"]
 
 ROLLOUT_GOALS = 5
 """DMP rollouts toward drawn goals shown in the feature recording (besides the mean's own)."""
@@ -208,3 +224,42 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
     write_experience_recordings(build_scene(task, 0), db.paths, out / "recordings",
                                 f"{_task(task)[1]}-{channel}")
     return result
+
+
+def rrtc_experiences_stage(task: Any, out: Path, *, n: int, seed: int, time_limit: float,
+                           budget: float | None) -> tuple[Any, RRTCBuildReport]:
+    """ERTC-RRTC's database: up to ``n`` RRT-Connect solutions in the simplified, displaced scenes.
+
+    Parameters
+    ----------
+    task : str or TaskDef
+        The task, or the TaskDef of a user's scene.
+    out : Path
+        Receives ``database.parquet`` (when the build found any experience) and ``build.json``
+        (``experiences``, ``attempts``, ``failures``, ``seconds``, ``out_of_budget``).
+    n, seed : int
+        Experiences wanted; the root seed (:func:`~ertchd.experience.build_rrtc_database`).
+    time_limit : float
+        Seconds per RRT-Connect attempt.
+    budget : float or None
+        Seconds for the whole build (None: none); it may end the build short of ``n``.
+
+    Returns
+    -------
+    database : ExperienceDatabase or None
+        None when the budget ran out before the first experience: ERTC-RRTC's trials of the
+        task then fail, saying so.
+    report : RRTCBuildReport
+    """
+    key = f"RRT-Connect experiences {_task(task)[1]}"
+    report_progress(key, 0, n)
+    db, rep = build_rrtc_database(task, n=n, seed=seed, time_limit=time_limit, budget=budget,
+                                  progress=lambda done, total: report_progress(key, done, total))
+    finish_progress(key)  # the budget may end it short of n
+    out.mkdir(parents=True, exist_ok=True)
+    if db is not None:
+        db.save(out / "database.parquet")
+    (out / "build.json").write_text(json.dumps({"experiences": len(db) if db else 0, "attempts": rep.attempts,
+                                                "failures": rep.failures, "seconds": rep.seconds,
+                                                "out_of_budget": rep.out_of_budget}, indent=1))
+    return db, rep

@@ -1,22 +1,23 @@
 """The pipeline's stages as Prefect tasks: demonstrations, feature, experience databases,
 report and plan recordings (the trials are :mod:`flows._trials`).
 
-Each stage calls the library (:mod:`ertchd.stages` and the rooms below it), writes its outputs
-into a claimed work folder (:func:`~flows._store.claim_dir`), publishes it as its store entry
-(:func:`~flows._store.publish_dir`) and returns a :class:`~flows._refs.FileRef`.
+Each stage is the same few lines: its store entry's key (:func:`~flows._stage_tasks._stage_dir`),
+a claimed work folder (:func:`~flows._store.claim_dir`), one call of the library's stage function
+(:mod:`ertchd.stages`; the report and the plans: :func:`ertchd.bench.report_stage`,
+:func:`ertchd.bench.plans_stage`) writing into it, and the folder published as the entry
+(:func:`~flows._store.publish_dir`), returned as a :class:`~flows._refs.FileRef`.  What the flow
+adds is Prefect's: progress artifacts and the run log.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 from typing import Any
 
 from prefect import get_run_logger
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
-from ertchd._progress import finish_progress, report_progress
 from flows._refs import FileRef
 from flows._stage_tasks import _progress_artifact, _scene_key, _stage_dir, _stage_task
 from flows._store import claim_dir, publish_dir
@@ -88,27 +89,17 @@ def experiences(task_name: str, channel: str, feature_ref: FileRef, n: int, seed
 def rrtc_experiences(task_name: str, n: int, seed: int, time_limit: float, budget: float | None,
                      code: str, scene: str | None = None) -> FileRef:
     """ERTC-RRTC's database: RRT-Connect solutions in the simplified, displaced scenes."""
-    from ertchd.experience import build_rrtc_database
-    from ertchd.stages import task_from_scene_text
+    from ertchd.stages import rrtc_experiences_stage, task_from_scene_text
 
     final = _stage_dir("rrtc-experiences", task=task_name, n=n, seed=seed, time_limit=time_limit,
                        budget=budget, **_scene_key(scene))
     out = claim_dir(final)
-    report_progress(f"RRT-Connect experiences {task_name}", 0, n)
-    db, rep = build_rrtc_database(task_from_scene_text(scene, task_name), n=n, seed=seed,
-                                  time_limit=time_limit, budget=budget,
-                                  progress=lambda done, total: report_progress(
-                                      f"RRT-Connect experiences {task_name}", done, total))
-    finish_progress(f"RRT-Connect experiences {task_name}")  # the budget may end it short of n
-    if db is not None:
-        db.save(out / "database.parquet")
-    else:  # the budget ran out first: ERTC-RRTC's trials of this task fail, saying so
+    db, rep = rrtc_experiences_stage(task_from_scene_text(scene, task_name), out, n=n, seed=seed,
+                                     time_limit=time_limit, budget=budget)
+    if db is None:  # the budget ran out first: ERTC-RRTC's trials of this task fail, saying so
         get_run_logger().warning("%s: no RRT-Connect experience within rrtc_budget %g s (%d attempts); "
                                  "ERTC-RRTC has no database for it; raise rrtc_budget", task_name, budget,
                                  rep.attempts)
-    (out / "build.json").write_text(json.dumps({"experiences": len(db) if db else 0, "attempts": rep.attempts,
-                                                "failures": rep.failures, "seconds": rep.seconds,
-                                                "out_of_budget": rep.out_of_budget}, indent=1))
     get_run_logger().info("%s: %d RRT-Connect experiences from %d attempts in %.0f s", task_name,
                           len(db) if db else 0, rep.attempts, rep.seconds)
     return FileRef.of(publish_dir(out, final))
@@ -127,14 +118,11 @@ def _report_run_name(parameters: dict[str, Any]) -> str:
 @_stage_task("report", task_run_name=_report_run_name, log_prints=False)
 def report(trials_ref: FileRef, meta: dict, code: str) -> FileRef:
     """Statistics, Fig. 8, the markdown report, Planner Arena database, statistics recording."""
-    from ertchd.bench import ResultStore, summary, write_report
-    from ertchd.record import write_statistics_recordings
+    from ertchd.bench import report_stage
 
     final = _stage_dir("report", trials=trials_ref.key, meta=meta)
     out = claim_dir(final)
-    table = ResultStore(trials_ref.path).table()
-    write_report(out, table, meta)
-    write_statistics_recordings(summary(table), out / "recordings", f"statistics-{trials_ref.sha256[:8]}")
+    report_stage(trials_ref.path, out, meta, recording_id=f"statistics-{trials_ref.sha256[:8]}")
     return FileRef.of(publish_dir(out, final))
 
 
@@ -144,39 +132,11 @@ def _plans_run_name(parameters: dict[str, Any]) -> str:
 
 @_stage_task("plans", task_run_name=_plans_run_name)
 def plan_recordings(tasks: list[str], context: Any, seed: int, code: str) -> FileRef:
-    """One ERTC-HD plan per task on its first nominal problem, simplified and re-checked
-    (:class:`~ertchd.planners.PathSimplifier`, the simplified path used only when it passed the
-    auditor), recorded in its scene beside the raw path; ``plans.json`` has both lengths."""
-    from ertchd._seeds import stream_generator
-    from ertchd.bench import TrialExecutor
-    from ertchd.planners import PathSimplifier, joint_travel, path_length
-    from ertchd.record import PLAN_FRAME_STEP, write_plan_recording
-    from ertchd.world import PathAuditor, World, planner_problem
+    """One ERTC-HD plan per task on its first nominal problem, simplified and re-checked,
+    recorded in its scene beside the raw path (:func:`ertchd.bench.plans_stage`)."""
+    from ertchd.bench import plans_stage
 
     final = _stage_dir("plans", tasks=tasks, context=dataclasses.asdict(context), seed=seed)
     out = claim_dir(final)
-    ex = TrialExecutor(localize_context(context))
-    summary = {}
-    for t in tasks:
-        problem = ex.problem(t, "condition2", 0)
-        planner = ex.planner("ERTC-HD", t, "condition2")
-        simplified = None
-        with World(problem.scene) as world, PathAuditor(problem.scene) as auditor:
-            query = planner_problem(problem, world, auditor)
-            res = planner.solve(query, 60.0, seed)
-            if context.simplify and res.solved and res.path is not None and res.path_valid:
-                simplified = PathSimplifier().simplify(query, res.path,
-                                                       stream_generator(seed, "paths/simplify"))
-        summary[t] = {"status": res.status.name, "time_s": res.planning_time, "path_valid": res.path_valid}
-        if res.path is not None:
-            summary[t]["raw_path"] = {"waypoints": len(res.path), "length_rad": path_length(res.path),
-                                      "joint_travel_rad": float(joint_travel(res.path).sum())}
-            summary[t]["simplification"] = None if simplified is None else simplified.summary()
-            used = res.path if simplified is None else simplified.path
-            write_plan_recording(problem.scene, used, out, f"plan-{t}", f"plan_{t}",
-                                 experience=res.info.get("mapped_experience"),
-                                 trees=res.info.get("trees", ()),
-                                 raw_path=res.path if simplified is not None and simplified.simplified
-                                 else None, max_step=PLAN_FRAME_STEP)
-    (out / "plans.json").write_text(json.dumps(summary, indent=1))
+    plans_stage(tasks, localize_context(context), out, seed=seed)
     return FileRef.of(publish_dir(out, final))

@@ -20,11 +20,11 @@ SMOKE_PROFILE = {
 }
 
 
-COMPUTATIONS = {"ertchd.stages": ("record_demonstrations", "build_human_database"),
-                "ertchd.experience": ("build_rrtc_database",),
-                "ertchd.bench": ("write_report",)}
+COMPUTATIONS = {"ertchd.stages": ("record_demonstrations", "build_human_database", "build_rrtc_database"),
+                "ertchd.bench._report": ("write_report",)}
 """Library calls that do a stage's work, counted while two runs overlap (patched where the
-stages and flows look them up: ``ertchd.stages`` imports its two at the top)."""
+stage functions look them up: ``ertchd.stages`` and ``ertchd.bench._report`` import them at
+the top)."""
 
 
 @pytest.fixture(scope="module")

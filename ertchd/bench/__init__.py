@@ -16,8 +16,9 @@ Modules, in the order a benchmark runs:
 - `_markdown`: `markdown_report`, one function per section.
 - `_arena`: OMPL benchmark logs and the Planner Arena database.
 - `_planners`: `make_planner`, every planner built from its name and its loaded inputs.
-- `_report`: `write_report`, the report folder.
+- `_report`: `write_report`, the report folder; `report_stage`, the pipeline's report stage.
 - `_plan`: `plan_query`, one planning query in a user's cell.
+- `_plans`: `plans_stage`, the pipeline's plan recordings (one ERTC-HD plan per task).
 """
 
 from ertchd.bench._arena import OMPL_STATUS_NAMES, format_log, write_arena_db, write_logs
@@ -29,6 +30,7 @@ from ertchd.bench._metrics import measures_from_result, path_length, path_smooth
 from ertchd.bench._paper import MIN_RUNS, PAPER_RESULTS
 from ertchd.bench._plan import EXIT_CODES, PlanQueryError, plan_query
 from ertchd.bench._planners import PLANNER_INPUTS, PlannerInputs, make_planner, planner_inputs
+from ertchd.bench._plans import plans_stage
 from ertchd.bench._profiles import (
     ABLATION_PLANNERS,
     BENCHMARK_PLANNERS,
@@ -40,7 +42,7 @@ from ertchd.bench._profiles import (
     load_profile,
     worst_case_seconds,
 )
-from ertchd.bench._report import write_report
+from ertchd.bench._report import report_stage, write_report
 from ertchd.bench._runner import ChunkJob, make_row, run_trials
 from ertchd.bench._schema import ROW_SCHEMA, RowSchemaError, rows_frame, validate_row
 from ertchd.bench._specs import TrialSpec, chunks, trial_seed, trial_specs
@@ -84,7 +86,9 @@ __all__ = [
     "simplified_measures",
     "plan_query",
     "planner_inputs",
+    "plans_stage",
     "problem_ids",
+    "report_stage",
     "rows_frame",
     "run_trials",
     "significance",

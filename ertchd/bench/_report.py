@@ -1,8 +1,10 @@
 """The report folder: trial table, statistics, Fig. 8, the Markdown report and the Planner Arena files.
 
-`write_report` computes the statistics once (`ertchd.bench._stats`) and writes every file of
-the report atomically: the tables, `markdown_report` (`ertchd.bench._markdown`), `fig8`
-(`ertchd.bench._figure`), the Planner Arena database and OMPL logs (`ertchd.bench._arena`).
+`report_stage` is the pipeline's report stage: the trials' store in, the report folder and the
+statistics recording out.  `write_report` computes the statistics once (`ertchd.bench._stats`)
+and writes every file of the report atomically: the tables, `markdown_report`
+(`ertchd.bench._markdown`), `fig8` (`ertchd.bench._figure`), the Planner Arena database and OMPL
+logs (`ertchd.bench._arena`).
 """
 
 from __future__ import annotations
@@ -18,8 +20,9 @@ from typing import Any
 
 import polars as pl
 
-from ertchd._io import atomic_path, atomic_write_text
+from ertchd._io import atomic_path, atomic_write_text, path_digest
 from ertchd._version import git_commit
+from ertchd.record import write_statistics_recordings
 
 from ._ablation import ABLATION_OF
 from ._arena import write_arena_db, write_logs
@@ -28,8 +31,9 @@ from ._markdown import markdown_report
 from ._paper import PAPER_RESULTS
 from ._profiles import Profile
 from ._stats import significance, summary, time_reduction
+from ._store import ResultStore
 
-__all__ = ["git_commit", "machine_info", "write_report"]
+__all__ = ["git_commit", "machine_info", "report_stage", "write_report"]
 
 
 def machine_info() -> dict[str, Any]:
@@ -128,4 +132,37 @@ def write_report(
     paths["times.png"] = times_plot(table, out / "times.png")
     paths["arena.db"] = write_arena_db(out / "arena.db", table, meta)
     paths["logs"] = write_logs(out, table, meta)
+    return paths
+
+
+def report_stage(trials: str | os.PathLike[str], out: str | os.PathLike[str],
+                 meta: Mapping[str, Any] | None = None, *,
+                 recording_id: str | None = None) -> dict[str, Path | list[Path]]:
+    """The report stage: the trials stored in ``trials`` (a :class:`~ertchd.bench.ResultStore`
+    folder) reported into ``out``.
+
+    Parameters
+    ----------
+    trials : path
+        The trial folder (``part-*.parquet``).
+    out : path
+        Receives :func:`write_report`'s files and ``recordings/`` (the statistics recording:
+        :func:`~ertchd.record.write_statistics_recordings` of the summary).
+    meta : mapping, optional
+        As for :func:`write_report`.
+    recording_id : str, optional
+        The statistics recording's id; default ``statistics-<the first 8 hex digits of the
+        trial folder's SHA-256>`` (:func:`ertchd._io.path_digest`), which a caller that already
+        has that digest passes instead of hashing the folder again.
+
+    Returns
+    -------
+    dict
+        :func:`write_report`'s paths.
+    """
+    table = ResultStore(trials).table()
+    paths = write_report(out, table, meta)
+    if recording_id is None:
+        recording_id = f"statistics-{path_digest(trials)[:8]}"
+    write_statistics_recordings(summary(table), Path(out) / "recordings", recording_id)
     return paths

@@ -10,6 +10,7 @@
 
 from ertchd.experience._branch import jerk, path_cost, select_branches
 from ertchd.experience._build import (
+    RRTCBuildReport,
     build_human_database,
     build_rrtc_database,
     fit_feature_dmp,
@@ -56,6 +57,7 @@ __all__ = [
     "ExperienceDatabaseError",
     "ExperienceGenerationError",
     "QueryExperiences",
+    "RRTCBuildReport",
     "build_human_database",
     "build_rrtc_database",
     "demo_joint_paths",
