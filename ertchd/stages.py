@@ -13,8 +13,8 @@ stage                                                writes below ``out``
 :func:`user_demonstrations_stage`                    ``demos/`` (a user's videos or tracks
                                                      files), recordings
 :func:`feature_stage`                                ``feature.npz`` (mean (101, 5), per demo,
-                                                     raw, gaps, DMP rollouts), ``dmp.npz``,
-                                                     recordings
+                                                     raw, gaps, DMP rollouts), ``dmp.npz`` (the
+                                                     DMPs, read by the experiences), recordings
 :func:`experiences_stage`                            ``database.parquet`` (ERTC-HD), ``gmr.npz``
                                                      (GMR-RRT), ``gmr_demos.npz``
                                                      (GMR-RRT-demos), ``generation.json``,
@@ -52,7 +52,9 @@ from ertchd.experience import (
     fit_feature_dmp,
     fit_gmr,
     gmr_provenance,
+    load_feature_dmp,
     quality_summary,
+    save_feature_dmp,
     save_gmr,
 )
 from ertchd.feature import average_feature
@@ -135,7 +137,9 @@ def feature_stage(task: Any, demos: Path, out: Path) -> Any:
     out : Path
         Receives ``feature.npz`` (``mean`` (101, 5), ``per_demo`` (k, 101, 5), ``raw``,
         ``gaps_filled`` (k,), ``names`` (k,) the demonstrations' ids, ``rollouts``
-        (1 + ROLLOUT_GOALS, 101, 5)), ``dmp.npz`` and the feature recording.
+        (1 + ROLLOUT_GOALS, 101, 5)), ``dmp.npz`` (the DMPs: :func:`~ertchd.experience.save_feature_dmp`,
+        which :func:`experiences_stage` reads instead of fitting them again) and the feature
+        recording.
 
     Returns
     -------
@@ -164,7 +168,7 @@ def feature_stage(task: Any, demos: Path, out: Path) -> Any:
     np.savez(out / "feature.npz", mean=res.mean, per_demo=res.per_demo, raw=res.raw,
              gaps_filled=np.asarray(res.gaps_filled), names=np.asarray(res.names, dtype=str),
              rollouts=rollouts)
-    np.savez(out / "dmp.npz", weights=dmp.weights_, x0=dmp.x0_, g=dmp.g_)
+    save_feature_dmp(dmp, out / "dmp.npz")
     write_feature_recordings(res, out / "recordings", f"{name}-{demo_list.manifest.channel}",
                              rollouts=rollouts)
     return res
@@ -180,7 +184,10 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
         recording shows it).
     channel : str
     feature : Path
-        ``feature.npz`` written by :func:`feature_stage`.
+        ``feature.npz`` written by :func:`feature_stage`.  The DMPs are fitted once, by the
+        feature stage: its ``dmp.npz`` beside ``feature`` is read when it holds this feature's
+        DMPs (:func:`~ertchd.experience.load_feature_dmp`; they roll out exactly as fitted),
+        else (a ``feature.npz`` alone) they are fitted here.
     out : Path
         Receives ``database.parquet``, ``gmr.npz`` (GMR-RRT: fitted to the database, as the
         paper), ``gmr_demos.npz`` (GMR-RRT-demos: fitted to each demonstration's own joint path,
@@ -202,7 +209,9 @@ def experiences_stage(task: Any, channel: str, feature: Path, out: Path, *, n: i
                              "rerun the feature stage")
         per_demo = z["per_demo"]
         names = [str(v) for v in z["names"]] if "names" in z else None
-    db, result = build_human_database(task, channel, mean, n=n, seed=seed)
+    dmp_file = Path(feature).with_name("dmp.npz")
+    dmp = load_feature_dmp(dmp_file, mean) if dmp_file.is_file() else None
+    db, result = build_human_database(task, channel, mean, n=n, seed=seed, dmp=dmp)
     out.mkdir(parents=True, exist_ok=True)
     db.save(out / "database.parquet")
     save_gmr(fit_gmr(db), out / "gmr.npz",

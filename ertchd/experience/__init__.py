@@ -16,8 +16,10 @@ from ertchd.experience._build import (
     fit_feature_dmp,
     fit_gmr,
     gmr_provenance,
+    load_feature_dmp,
     load_gmr,
     resample_path,
+    save_feature_dmp,
     save_gmr,
 )
 from ertchd.experience._database import (
@@ -68,11 +70,13 @@ __all__ = [
     "generate_experiences",
     "jerk",
     "gmr_provenance",
+    "load_feature_dmp",
     "load_gmr",
     "path_cost",
     "pose_from_feature_in_frame",
     "quality_summary",
     "resample_path",
+    "save_feature_dmp",
     "save_gmr",
     "select_branches",
 ]

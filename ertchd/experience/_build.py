@@ -45,10 +45,50 @@ from ertchd.world import PathAuditor, World, planner_problem
 
 def fit_feature_dmp(feature: np.ndarray) -> DMP:
     """The five DMPs (paper eqs. 1–3 and constants) fitted to a feature trajectory (101, 5)."""
+    return DMP().fit(_checked_feature(feature))
+
+
+def _checked_feature(feature: np.ndarray) -> np.ndarray:
     feature = np.asarray(feature, dtype=float)
     if feature.shape != (N_POINTS, 5) or not np.all(np.isfinite(feature)):
         raise ValueError(f"the feature must be a finite ({N_POINTS}, 5) array, got {feature.shape}")
-    return DMP().fit(feature)
+    return feature
+
+
+def save_feature_dmp(dmp: DMP, path: str | os.PathLike[str]) -> None:
+    """Write the feature's DMPs (:func:`fit_feature_dmp`) as ``weights``, ``x0`` and ``g`` (the
+    fitted state; the constants are the paper's, :class:`~ertchd.dmp.DMP`'s defaults)."""
+    np.savez(path, weights=dmp.weights_, x0=dmp.x0_, g=dmp.g_)
+
+
+def load_feature_dmp(path: str | os.PathLike[str], feature: np.ndarray) -> DMP | None:
+    """The DMPs :func:`save_feature_dmp` wrote for ``feature``, or None when they are not
+    those (:func:`fit_feature_dmp` then fits them again).
+
+    The file holds the fitted state only, in float64 as fitted, so the DMPs read back roll out
+    exactly as the fitted ones.  They are taken as ``feature``'s when their start and goal are
+    its first and last points exactly and they have one weight row per variable and the
+    paper's number of bases; the feature stage writes both files from the same mean, into one
+    folder.
+
+    Raises
+    ------
+    ValueError
+        For a malformed feature (as :func:`fit_feature_dmp`).
+    """
+    try:
+        with np.load(path) as z:
+            weights, x0, g = (np.asarray(z[k], dtype=float) for k in ("weights", "x0", "g"))
+    except (OSError, KeyError, ValueError):
+        return None
+    feature = _checked_feature(feature)  # a malformed feature raises as fitting it would
+    dmp = DMP()
+    if (weights.shape != (feature.shape[1], dmp.centers.size) or x0.shape != g.shape
+            or not np.array_equal(x0, feature[0]) or not np.array_equal(g, feature[-1])
+            or not np.all(np.isfinite(weights))):
+        return None
+    dmp.weights_, dmp.x0_, dmp.g_ = weights, x0, g
+    return dmp
 
 
 def _spread(value: Sequence[float] | None, default: Sequence[float], name: str) -> tuple[float, ...]:
@@ -70,7 +110,7 @@ def _scene_metadata(tdef: TaskDef) -> dict:
 def build_human_database(task: str | TaskDef, channel: str, feature: np.ndarray, n: int = 100,
                          seed: int = 0, start_spread: Sequence[float] | None = None,
                          goal_spread: Sequence[float] | None = None,
-                         family: int | None = PROBLEM_FAMILY,
+                         family: int | None = PROBLEM_FAMILY, dmp: DMP | None = None,
                          ) -> tuple[ExperienceDatabase, GenerationResult]:
     """ERTC-HD's database for ``task`` from a channel's averaged feature (101, 5).
 
@@ -93,6 +133,9 @@ def build_human_database(task: str | TaskDef, channel: str, feature: np.ndarray,
     family : int or None
         IK family of the experiences; default the problems' (:data:`ertchd.tasks.PROBLEM_FAMILY`),
         None: any (only for comparisons: experiences of other families are never usable).
+    dmp : DMP, optional
+        ``feature``'s DMPs already fitted (:func:`fit_feature_dmp`, e.g. read back with
+        :func:`load_feature_dmp`); default: fitted here.
 
     Raises
     ------
@@ -108,8 +151,12 @@ def build_human_database(task: str | TaskDef, channel: str, feature: np.ndarray,
     frame = task_frame(tdef)
     start_mean, goal_mean = frame.means()
     draw_seed = stream_seed(seed, "experiences/draws", task, channel)
-    result = generate_experiences(fit_feature_dmp(feature), start_mean, goal_mean, start_spread,
-                                  goal_spread, n=n, seed=draw_seed, pose_from_feature=frame.tcp_poses,
+    if dmp is None:
+        dmp = fit_feature_dmp(feature)
+    else:
+        _checked_feature(feature)  # as the fit checks it: the metadata keeps the feature
+    result = generate_experiences(dmp, start_mean, goal_mean, start_spread, goal_spread, n=n,
+                                  seed=draw_seed, pose_from_feature=frame.tcp_poses,
                                   ik_batch=ik_batch, family=family,
                                   progress_key=f"experiences {task}/{channel}")
     db = result.to_database(task, channel, metadata={
