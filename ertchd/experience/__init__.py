@@ -10,13 +10,16 @@
 
 from ertchd.experience._branch import jerk, path_cost, select_branches
 from ertchd.experience._build import (
+    RRTCBuildReport,
     build_human_database,
     build_rrtc_database,
     fit_feature_dmp,
     fit_gmr,
     gmr_provenance,
+    load_feature_dmp,
     load_gmr,
     resample_path,
+    save_feature_dmp,
     save_gmr,
 )
 from ertchd.experience._database import (
@@ -56,6 +59,7 @@ __all__ = [
     "ExperienceDatabaseError",
     "ExperienceGenerationError",
     "QueryExperiences",
+    "RRTCBuildReport",
     "build_human_database",
     "build_rrtc_database",
     "demo_joint_paths",
@@ -66,11 +70,13 @@ __all__ = [
     "generate_experiences",
     "jerk",
     "gmr_provenance",
+    "load_feature_dmp",
     "load_gmr",
     "path_cost",
     "pose_from_feature_in_frame",
     "quality_summary",
     "resample_path",
+    "save_feature_dmp",
     "save_gmr",
     "select_branches",
 ]
