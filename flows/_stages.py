@@ -134,7 +134,8 @@ def report(trials_ref: FileRef, meta: dict, code: str) -> FileRef:
     out = claim_dir(final)
     table = ResultStore(trials_ref.path).table()
     write_report(out, table, meta)
-    write_statistics_recordings(summary(table), out / "recordings", f"statistics-{trials_ref.sha256[:8]}")
+    write_statistics_recordings(summary(table), out / "recordings", f"statistics-{trials_ref.sha256[:8]}",
+                                figures=[out / "fig8.png", out / "times.png"])
     return FileRef.of(publish_dir(out, final))
 
 

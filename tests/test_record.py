@@ -544,3 +544,97 @@ def test_dashboards_script_writes_every_rbl(tmp_path):
     written = module.write_all(tmp_path)
     assert sorted(p.name for p in written) == sorted(f"{s}.rbl" for s in R.STAGES)
     assert leftovers(tmp_path) == []
+
+
+# ----------------------------------------------------------------------------- names and text
+def _recording_name(rrd: Path) -> str | None:
+    """The recording's name as the viewer shows it (``send_recording_name``), read back."""
+    for _chunk, rb in _batches(rrd):
+        if "RecordingInfo:name" in rb.schema.names:
+            return rb.column("RecordingInfo:name").to_pylist()[0][0]
+    return None
+
+
+def _view_names(rrd: Path) -> set[str]:
+    """The names of the views of the recording's default blueprint."""
+    import rerun.chunk as rc
+
+    reader = rc.RrdReader(rrd)
+    names = set()
+    for chunk in reader.store(store=reader.blueprints()[0]).stream().to_chunks():
+        rb = chunk.to_record_batch()
+        for col in rb.schema.names:
+            if col.endswith(":display_name"):
+                names |= {v[0] for v in rb.column(col).to_pylist() if v}
+    return names
+
+
+def _demo_folder(root: Path, demo_id: str, truth: bool) -> Path:
+    from ertchd.demo import write_tracks, write_truth
+    from ertchd.demo._track_arrays import tracks_from_arrays
+
+    rng = np.random.default_rng(len(demo_id))
+    t = np.arange(30) / 30.0
+    tracks = tracks_from_arrays(demo_id, "box_place", 0, "import", t,
+                                {j: 0.3 + 0.05 * rng.normal(size=(30, 3)) for j in JOINTS4})
+    write_tracks(tracks, root / demo_id / "tracks.parquet")
+    if truth:
+        write_truth(tracks.drop("channel", "confidence"), root / demo_id / "truth.parquet")
+    return root / demo_id
+
+
+@pytest.mark.parametrize("truth", [True, False])
+def test_demonstrations_recording_is_named_and_says_what_it_shows(tmp_path, truth):
+    """Issue 24 item 3: named by stage, task and channel; a text panel; no "green: truth" (in the
+    3D view's name or the text) where the demonstrations have no ground truth."""
+    folders = [_demo_folder(tmp_path / "demos", f"d{i}", truth) for i in range(2)]
+    channel = "mocap" if truth else "user"
+    recording_id = f"box_place-{channel}" + ("-0" if truth else "")
+    rrd, _ = R.write_demonstration_recordings(folders, tmp_path / "rec", recording_id)
+    R.verify_rrd(rrd)
+    assert _recording_name(rrd) == f"demonstrations box_place-{channel}"
+    about = rrd_static(rrd)["/about"]["TextDocument:text"]
+    assert "Demonstrations of box_place" in about and "2 demonstration(s)" in about
+    views = _view_names(rrd)
+    assert "What you are looking at" in views
+    if truth:
+        assert "green: the ground truth" in about
+        assert "3D tracks in the task frame, m (orange: tracked, green: truth)" in views
+    else:
+        assert "green" not in about and "your own demonstrations have none" in about
+        assert "3D tracks in the task frame, m (orange: tracked)" in views, views
+
+
+def test_every_stage_recording_is_named_with_a_text_panel_and_units(tmp_path, scene, path, rng):
+    from types import SimpleNamespace
+
+    raw = rng.normal(size=(3, 101, 5))
+    feat = SimpleNamespace(raw=raw, per_demo=raw, mean=raw.mean(0), gaps_filled=[0, 0, 0])
+    rrds = {"feature box_place-rgb": R.write_feature_recordings(feat, tmp_path / "f", "box_place-rgb",
+                                                                 rollouts=raw)[0],
+            "experiences box_place-mocap": R.write_experience_recordings(
+                scene, np.stack([path, path[::-1]]), tmp_path / "e", "box_place-mocap")[0],
+            "plan box_place": R.write_plan_recording(scene, path, tmp_path / "p", "plan-box_place",
+                                                     "plan_box_place")[0]}
+    table = pl.DataFrame({"task": ["box_place"] * 2, "condition": ["condition1"] * 2,
+                          "planner": ["ertc", "rrtc"], "success_rate": [1.0, 0.5],
+                          "mean_time_all": [0.2, 3.0]})
+    fig = tmp_path / "fig8.png"
+    fig.write_bytes(base64.b64decode(
+        "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEhQGAhKmMIQAAAABJRU5ErkJggg=="))
+    rrds["statistics box_place"] = R.write_statistics_recordings(
+        table, tmp_path / "s", "statistics-x", figures=[fig, tmp_path / "missing.png"])[0]
+    for name, rrd in rrds.items():
+        R.verify_rrd(rrd)
+        assert _recording_name(rrd) == name, rrd
+        assert rrd_static(rrd)["/about"]["TextDocument:text"].startswith("**"), rrd
+        assert "What you are looking at" in _view_names(rrd), rrd
+    feature_views = _view_names(rrds["feature box_place-rgb"])
+    assert {"x (m) over phase 0-100", "yaw (rad) over phase 0-100",
+            "Hand paths, task frame (m)"} <= feature_views
+    assert "Joint angles (rad) per waypoint" in _view_names(rrds["plan box_place"])
+    stats = _view_names(rrds["statistics box_place"])
+    assert {"success rate (fraction of runs, 0-1)", "mean time over all runs, failures at the limit (s)",
+            "Fig. 8: success and time per planner"} <= stats, stats
+    assert "EncodedImage:blob" in R.rrd_entities(rrds["statistics box_place"])["/statistics/figures/fig8"]
+    assert "/statistics/figures/missing" not in R.rrd_entities(rrds["statistics box_place"])

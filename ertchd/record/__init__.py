@@ -16,7 +16,7 @@ All files are written atomically (temporary file in the same folder, then ``os.r
 Times in MCAP are integer nanoseconds; quaternions are xyzw everywhere.
 """
 
-from ertchd.record._blueprints import STAGES, blueprint_for
+from ertchd.record._blueprints import ABOUT, STAGES, blueprint_for
 from ertchd.record._json import to_jsonable
 from ertchd.record._mcap import (
     JOINT_NAMES,
@@ -28,6 +28,7 @@ from ertchd.record._mcap import (
 from ertchd.record._rerun import (
     FEATURE_COLUMNS,
     finite_runs,
+    log_about,
     log_dmp_rollouts,
     log_feature,
     log_statistics,
@@ -56,6 +57,7 @@ from ertchd.record._stages import (
 from ertchd.record._verify import RerunToolError, convert_mcap, rrd_entities, verify_rrd
 
 __all__ = [
+    "ABOUT",
     "FEATURE_COLUMNS",
     "JOINT_NAMES",
     "PLAN_FRAME_STEP",
@@ -65,6 +67,7 @@ __all__ = [
     "blueprint_for",
     "convert_mcap",
     "finite_runs",
+    "log_about",
     "log_dmp_rollouts",
     "log_experiences",
     "log_feature",

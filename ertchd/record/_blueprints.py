@@ -28,6 +28,10 @@ STAGES: tuple[str, ...] = ("demonstrations", "feature", "dmp", "experiences", "p
 """Pipeline stages with a recording and a blueprint."""
 
 _DIMS: tuple[str, ...] = ("x", "y", "z", "pitch", "yaw")
+UNITS: dict[str, str] = {"x": "m", "y": "m", "z": "m", "pitch": "rad", "yaw": "rad"}
+"""The unit of each feature dimension (its plot's name says it)."""
+ABOUT = "about"
+"""Entity of a recording's "what you are looking at" text (:func:`ertchd.record.open_recording`)."""
 _ROBOT = "world/robot"
 _URDF_NAME = "elfin5"
 _WORLD_CONTENTS = ["+ $origin/**", f"- /{_ROBOT}/{_URDF_NAME}/collision_geometries/**"]
@@ -48,31 +52,47 @@ def _world_view(name: str, hidden: Sequence[str] = ()) -> rrb.Spatial3DView:
     )
 
 
+def _about_view() -> rrb.TextDocumentView:
+    """The recording's short "what you are looking at" text (entity :data:`ABOUT`)."""
+    return rrb.TextDocumentView(origin=ABOUT, name="What you are looking at")
+
+
 def _robot_time_panel() -> rrb.TimePanel:
     # Playing in a loop: opening a recording shows the robot moving along its path at once
     # (paused at the last waypoint it looks like a robot standing still).
     return rrb.TimePanel(timeline="waypoint", play_state="playing", loop_mode="all", fps=25.0)
 
 
-def demonstrations_blueprint() -> rrb.Blueprint:
-    """Video with the 2D skeleton beside the 3D tracks (tracked vs ground truth), timeline ``time``."""
+def demonstrations_blueprint(truth: bool = True) -> rrb.Blueprint:
+    """Video with the 2D skeleton beside the 3D tracks (tracked, and the ground truth when
+    ``truth``: a user's demonstrations have none), timeline ``time``; below them the text that
+    says what they are."""
+    tracks = "3D tracks in the task frame, m (orange: tracked" + (", green: truth)" if truth else ")")
     return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(origin="video", name="Video + 2D skeleton"),
-            rrb.Spatial3DView(
-                origin="tracks", name="3D tracks in the task frame (orange: tracked, green: truth)",
-                eye_controls=rrb.EyeControls3D(position=(-0.9, -1.0, 1.3), look_target=(0.25, 0.55, 0.45),
-                                               eye_up=(0.0, 0.0, 1.0))),
-        ),
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial2DView(origin="video", name="Video + tracked 2D skeleton (pixels)"),
+                rrb.Spatial3DView(
+                    origin="tracks", name=tracks,
+                    eye_controls=rrb.EyeControls3D(position=(-0.9, -1.0, 1.3),
+                                                   look_target=(0.25, 0.55, 0.45), eye_up=(0.0, 0.0, 1.0))),
+            ),
+            _about_view(), row_shares=[5, 1]),
         rrb.TimePanel(timeline="time"),
         collapse_panels=False,
     )
 
 
+def _dim_title(d: str) -> str:
+    """``x (m) over phase 0-100``: a feature plot's name with its unit and its x axis."""
+    unit = UNITS.get(d)
+    return f"{d} ({unit}) over phase 0-100" if unit else f"{d} over phase 0-100"
+
+
 def _phase_series(root: str, dims: Sequence[str], name: str) -> rrb.Grid:
     # One line per demonstration/rollout: a legend of 100+ entries would hide the plot.
-    views = [rrb.TimeSeriesView(origin=f"{root}/{d}", name=d, plot_legend=rrb.PlotLegend(visible=False))
-             for d in dims]
+    views = [rrb.TimeSeriesView(origin=f"{root}/{d}", name=_dim_title(d),
+                                plot_legend=rrb.PlotLegend(visible=False)) for d in dims]
     return rrb.Grid(*views, name=name)
 
 
@@ -90,8 +110,9 @@ def feature_blueprint(dims: Sequence[str] = _DIMS) -> rrb.Blueprint:
         rrb.Horizontal(
             rrb.Tabs(_phase_series("feature", dims, "Feature (grey raw, blue filtered, red mean)"),
                      _phase_series("dmp", dims, "DMP rollouts (green) vs feature (red)"), active_tab=0),
-            rrb.Vertical(_paths_view("feature/path3d", "Hand paths"),
-                         _paths_view("dmp/paths", "DMP rollouts in 3D")),
+            rrb.Vertical(_paths_view("feature/path3d", "Hand paths, task frame (m)"),
+                         _paths_view("dmp/paths", "DMP rollouts in 3D (m)"), _about_view(),
+                         row_shares=[2, 2, 1]),
             column_shares=[2, 1]),
         rrb.TimePanel(timeline="phase", state="collapsed"),
     )
@@ -101,17 +122,19 @@ def dmp_blueprint(dims: Sequence[str] = _DIMS) -> rrb.Blueprint:
     """DMP rollouts (green) against the feature trajectory (red) per dimension, and in 3D."""
     return rrb.Blueprint(
         rrb.Horizontal(_phase_series("dmp", dims, "DMP rollouts (green) vs feature (red)"),
-                       _paths_view("dmp/paths", "Rollouts in 3D"), column_shares=[2, 1]),
+                       rrb.Vertical(_paths_view("dmp/paths", "Rollouts in 3D (m)"), _about_view(),
+                                    row_shares=[3, 1]),
+                       column_shares=[2, 1]),
         rrb.TimePanel(timeline="phase", state="collapsed"),
     )
 
 
 def _joint_plot() -> rrb.TimeSeriesView:
-    return rrb.TimeSeriesView(origin="joints", name="Joint angles (rad)")
+    return rrb.TimeSeriesView(origin="joints", name="Joint angles (rad) per waypoint")
 
 
 QUALITY_SERIES: tuple[tuple[str, str, tuple[int, int, int]], ...] = (
-    ("length_ratio", "joint-space length / straight line between its ends", (214, 39, 40)),
+    ("length_ratio", "joint-space length / straight line between its ends (ratio)", (214, 39, 40)),
     ("counter_rotation", "wrist counter-rotation, q4 against q6 (rad)", (255, 127, 14)),
     ("min_abs_q5", "closest approach to the wrist singularity, min |q5| (rad)", (44, 160, 44)),
     ("head_step", "joint-space length of the first 10 steps (rad)", (31, 119, 180)),
@@ -130,7 +153,8 @@ def experiences_blueprint() -> rrb.Blueprint:
                        name="Experience quality, one bar per experience")
     return rrb.Blueprint(
         rrb.Horizontal(_world_view("Experiences (faint) and the one the robot follows (red)"),
-                       rrb.Vertical(_joint_plot(), quality), column_shares=[2, 1]),
+                       rrb.Vertical(_joint_plot(), quality, _about_view(), row_shares=[2, 2, 1]),
+                       column_shares=[2, 1]),
         _robot_time_panel(),
     )
 
@@ -143,25 +167,61 @@ def planning_blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(_world_view("Plan (red), raw path (grey), experience (green); trees hidden",
                                    hidden=["world/tree"]),
-                       _joint_plot(), column_shares=[2, 1]),
+                       rrb.Vertical(_joint_plot(), _about_view(), row_shares=[3, 1]),
+                       column_shares=[2, 1]),
         _robot_time_panel(),
     )
 
 
-def statistics_blueprint(metrics: Sequence[str] | None = None) -> rrb.Blueprint:
-    """One bar chart per metric (bars grouped by task × condition, one colour per planner)
-    above the table that names the groups. Everything is static: no time panel.
+METRIC_TITLES: dict[str, str] = {
+    "success_rate": "success rate (fraction of runs, 0-1)",
+    "mean_time_success": "mean time over successful runs (s)",
+    "mean_time_all": "mean time over all runs, failures at the limit (s)",
+    "median_time_all": "median time over all runs (s)",
+    "mean_path_length": "mean path length as returned (rad, joint space)",
+    "mean_simplified_length": "mean path length after simplification (rad, joint space)",
+    "mean_smoothness": "mean path smoothness (OMPL's, lower is smoother)",
+    "mean_state_checks": "mean state checks (count)",
+    "mean_motion_checks": "mean motion checks (count)",
+}
+"""The title (with its unit) of a statistics bar chart, by metric; other metrics are titled by name."""
+
+
+def metric_title(metric: str) -> str:
+    """A statistics chart's title: what ``metric`` is and its unit (:data:`METRIC_TITLES`)."""
+    return METRIC_TITLES.get(metric, metric)
+
+
+STATISTICS_FIGURES = "statistics/figures"
+"""Where the statistics recording logs the report's figures (Fig. 8, the times per planner)."""
+
+
+def statistics_blueprint(metrics: Sequence[str] | None = None, figures: Sequence[str] = ()) -> rrb.Blueprint:
+    """The report's figures (``figures``: names under :data:`STATISTICS_FIGURES`, e.g.
+    ``fig8``), each in a tab of its own and shown first, then one bar chart per metric (bars
+    grouped by task × condition, one colour per planner), above the table that names the groups
+    and colours and the text that says what this is.  Everything is static: no time panel.
 
     Without ``metrics`` the viewer creates the bar-chart views itself (``auto_views``).
     """
-    table = rrb.TextDocumentView(origin="statistics/table", name="Groups and values")
+    table = rrb.TextDocumentView(origin="statistics/table", name="Groups, colours and values")
+    bottom = rrb.Horizontal(_about_view(), table, column_shares=[1, 2])
     hidden = rrb.TimePanel(state="hidden")
+    images = [rrb.Spatial2DView(origin=f"{STATISTICS_FIGURES}/{f}", name=_FIGURE_TITLES.get(f, f))
+              for f in figures]
     if not metrics:
-        return rrb.Blueprint(table, hidden, auto_views=True)
+        if images:
+            return rrb.Blueprint(rrb.Vertical(rrb.Tabs(*images), bottom, row_shares=[3, 1]), hidden)
+        return rrb.Blueprint(bottom, hidden, auto_views=True)
     # No legends: they list entity paths over the bars; the table's text names the colours.
-    charts = [rrb.BarChartView(origin=f"statistics/{rr.escape_entity_path_part(m)}", name=m,
+    charts = [rrb.BarChartView(origin=f"statistics/{rr.escape_entity_path_part(m)}", name=metric_title(m),
                                plot_legend=rrb.PlotLegend(visible=False)) for m in metrics]
-    return rrb.Blueprint(rrb.Vertical(rrb.Grid(*charts), table, row_shares=[3, 1]), hidden)
+    top = rrb.Tabs(*images, rrb.Grid(*charts, name="Bar charts (x: group number, see the table)"),
+                   active_tab=0) if images else rrb.Grid(*charts)
+    return rrb.Blueprint(rrb.Vertical(top, bottom, row_shares=[3, 1]), hidden)
+
+
+_FIGURE_TITLES = {"fig8": "Fig. 8: success and time per planner", "times": "Every run's time per planner (s)"}
 
 
 _BUILDERS: dict[str, Callable[..., rrb.Blueprint]] = {

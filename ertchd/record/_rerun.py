@@ -30,10 +30,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ertchd._io import temp_sibling
-from ertchd.record._blueprints import QUALITY_SERIES, STAGES, blueprint_for
+from ertchd.record._blueprints import ABOUT, QUALITY_SERIES, STAGES, blueprint_for
 
 __all__ = [
     "QUALITY_SERIES",
+    "log_about",
     "log_experience_quality",
     "FEATURE_COLUMNS",
     "StageRecording",
@@ -122,7 +123,8 @@ class StageRecording(rr.RecordingStream):
 
 
 def open_recording(app_id: str, recording_id: str, path: str | os.PathLike, *,
-                   stage: str | None = None, blueprint: rrb.BlueprintLike | None = None) -> StageRecording:
+                   stage: str | None = None, blueprint: rrb.BlueprintLike | None = None,
+                   name: str | None = None, about: str | None = None) -> StageRecording:
     """A recording streamed to ``path`` (``.rrd``) with the stage's default blueprint.
 
     Parameters
@@ -138,6 +140,12 @@ def open_recording(app_id: str, recording_id: str, path: str | os.PathLike, *,
         default blueprint unless ``blueprint`` is given.
     blueprint : rerun.blueprint.Blueprint, optional
         Default blueprint.
+    name : str, optional
+        The recording's name, which the viewer lists it by (``send_recording_name``), e.g.
+        ``"demonstrations box_place-rgb"``.
+    about : str, optional
+        Markdown saying what the recording shows, logged as a static TextDocument at
+        :data:`~ertchd.record._blueprints.ABOUT` (every stage's blueprint has a view of it).
 
     Returns
     -------
@@ -157,10 +165,20 @@ def open_recording(app_id: str, recording_id: str, path: str | os.PathLike, *,
     rec._tmp = temp_sibling(path)
     try:
         rec.save(rec._tmp, default_blueprint=blueprint)
+        if name:
+            rec.send_recording_name(name)
+        if about:
+            log_about(rec, about)
     except BaseException:
         rec.abort()
         raise
     return rec
+
+
+def log_about(rec: rr.RecordingStream, text: str) -> None:
+    """Log ``text`` (markdown) as the recording's "what you are looking at" panel: a static
+    TextDocument at :data:`~ertchd.record._blueprints.ABOUT`, which every stage's blueprint shows."""
+    rec.log(ABOUT, rr.TextDocument(text, media_type="text/markdown"), static=True)
 
 
 # ----------------------------------------------------------------------------- pure helpers

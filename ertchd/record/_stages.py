@@ -13,12 +13,14 @@ from typing import Any
 
 import numpy as np
 import polars as pl
+import rerun as rr
 
 from ertchd.demo import demo_arrays, load_demo, open_video
 from ertchd.experience import experience_quality
-from ertchd.record._blueprints import blueprint_for
+from ertchd.record._blueprints import STATISTICS_FIGURES, blueprint_for
 from ertchd.record._mcap import McapRecorder
 from ertchd.record._rerun import (
+    log_about,
     log_dmp_rollouts,
     log_experience_quality,
     log_feature,
@@ -52,19 +54,48 @@ def _joint_stack(arrays: Any, names: Sequence[str]) -> np.ndarray:
     return np.stack([arrays.joints.get(n, np.full((len(arrays.t), 3), np.nan)) for n in names], 1)
 
 
+_CHANNELS = {"rgb": "RGB video, tracked by the marker tracker", "mocap": "motion capture",
+             "user": "your own demonstrations"}
+
+
+def _task_and_channel(recording_id: str) -> tuple[str, str | None]:
+    """The task and channel of a stage's recording id ``<task>-<channel>[-<seed>]``."""
+    parts = recording_id.split("-")
+    return parts[0], parts[1] if len(parts) > 1 else None
+
+
+def _source(channel: str | None) -> str:
+    """`` (motion capture)``: where a recording's demonstrations came from, or nothing."""
+    return f" ({_CHANNELS.get(channel, channel)})" if channel else ""
+
+
+def _cell(recording_id: str) -> str:
+    """``box_place-rgb`` (the run folder's sub-folder of the stage) of a recording id
+    ``<task>-<channel>[-<seed>]``."""
+    return "-".join(recording_id.split("-")[:2])
+
+
 def write_demonstration_recordings(demo_folders: Sequence[Path], out_dir: Path,
-                                   recording_id: str, max_video_demos: int = 1) -> tuple[Path, Path]:
-    """The demonstrations: video with the tracked 2D skeleton, 3D tracks against ground truth.
+                                   recording_id: str, max_video_demos: int = 1,
+                                   title: str | None = None) -> tuple[Path, Path]:
+    """The demonstrations: video with the tracked 2D skeleton, 3D tracks against ground truth
+    when the demonstrations have one (a user's have none: the view's name and the text say so).
 
     ``demo_folders`` are folders written by :func:`ertchd.demo._dataset.write_demo`; the first
     ``max_video_demos`` with a video contribute their frames (the rest only their tracks).
+    ``recording_id`` is ``<task>-<channel>[-<seed>]``; ``title`` is the recording's name in the
+    viewer (default ``demonstrations <task>-<channel>``).
     """
     rrd, mcap = _paths(out_dir, "demonstrations")
+    demos = [load_demo(folder) for folder in demo_folders]
+    has_truth = any(d.truth is not None for d in demos)
+    task, channel = _task_and_channel(recording_id)
     videos = 0
     with open_recording(stage_app_id("demonstrations"), recording_id, rrd,
-                        blueprint=blueprint_for("demonstrations")) as rec, McapRecorder(mcap) as mc:
-        for folder in demo_folders:
-            demo = load_demo(folder)
+                        blueprint=blueprint_for("demonstrations", truth=has_truth),
+                        name=title or f"demonstrations {_cell(recording_id)}") as rec, \
+            McapRecorder(mcap) as mc:
+        for demo in demos:
             ids = demo.tracks["demo_id"].unique().to_list()
             arr = demo_arrays(demo.tracks, ids[0])
             tracked = _joint_stack(arr, _JOINTS)
@@ -94,15 +125,42 @@ def write_demonstration_recordings(demo_folders: Sequence[Path], out_dir: Path,
                     if f is not None:
                         mc.log_image(f"/demo/{ids[0]}/rgb", int(i / src.fps * 1e9), f)
                 videos += 1
+        log_about(rec, _demonstrations_about(task, channel, len(demos), videos, has_truth))
     return rrd, mcap
 
 
+def _demonstrations_about(task: str, channel: str | None, n: int, videos: int, truth: bool) -> str:
+    left = ("Left: the first demonstration's video with the skeleton the tracker found "
+            "(orange, pixels)." if videos else
+            "No video here (motion capture or imported tracks): the left view stays empty.")
+    truth_text = ("green: the ground truth of these synthetic demonstrations" if truth else
+                  "no ground truth: " + ("your own demonstrations have none" if channel == "user"
+                                         else "these demonstrations have none"))
+    return (f"**Demonstrations of {task}**{_source(channel)}: {n} demonstration(s) of the person's right "
+            f"arm.\n\n{left} Right: the 3D tracks of shoulder, elbow, wrist and hand in the task frame "
+            f"(metres, z up); orange: as tracked, {truth_text}.  Play the timeline `time` (s) to see "
+            "them move.")
+
+
 def write_feature_recordings(feature: Any, out_dir: Path, recording_id: str,
-                             rollouts: np.ndarray | None = None) -> tuple[Path, Path]:
-    """Raw vs filtered vs averaged feature, and DMP rollouts (k, 101, 5) for several goals."""
+                             rollouts: np.ndarray | None = None,
+                             title: str | None = None) -> tuple[Path, Path]:
+    """Raw vs filtered vs averaged feature, and DMP rollouts (k, 101, 5) for several goals.
+    ``title``: the recording's name (default ``feature <task>-<channel>`` of ``recording_id``)."""
     rrd, mcap = _paths(out_dir, "feature")
-    with open_recording(stage_app_id("feature"), recording_id, rrd,
-                        blueprint=blueprint_for("feature")) as rec, McapRecorder(mcap) as mc:
+    task, channel = _task_and_channel(recording_id)
+    n_demos = len(feature.per_demo) if getattr(feature, "per_demo", None) is not None else 0
+    about = (f"**Feature of {task}**{_source(channel)}: the hand's path in each of {n_demos} "
+             "demonstration(s) over the movement's phase (0-100, 101 points): raw (grey), after gap "
+             "filling and the 1 Hz zero-phase low-pass (blue), and their mean (red), the one feature "
+             "trajectory the DMPs learn.  x, y, z: the hand's position in the task frame (m); pitch, "
+             "yaw: the hand's direction from elbow to wrist (rad).")
+    if rollouts is not None:
+        about += (f"\n\nSecond tab: {len(rollouts)} DMP rollouts (green) toward new goals against "
+                  "the mean (red).  Right: the same paths in 3D.")
+    with open_recording(stage_app_id("feature"), recording_id, rrd, blueprint=blueprint_for("feature"),
+                        name=title or f"feature {_cell(recording_id)}", about=about) as rec, \
+            McapRecorder(mcap) as mc:
         log_feature(rec, feature.raw, feature.per_demo, feature.mean)
         mc.log_json("/feature/mean", "ertchd.FeatureTrajectory",
                     {"columns": ["x", "y", "z", "pitch", "yaw"], "mean": feature.mean,
@@ -116,7 +174,7 @@ def write_feature_recordings(feature: Any, out_dir: Path, recording_id: str,
 
 def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Path,
                                 recording_id: str, stage: str = "experiences",
-                                show_path: int | None = None) -> tuple[Path, Path]:
+                                show_path: int | None = None, title: str | None = None) -> tuple[Path, Path]:
     """Experiences (m, n, 6) in the nominal scene: the robot moving along one of them.
 
     Rerun: the scene, every experience's TCP trace as a faint curve, the followed one thick
@@ -125,7 +183,8 @@ def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Pat
     (:func:`~ertchd.record._rerun.log_experience_quality`). ``show_path`` picks that
     experience; default: the most typical one
     (:func:`~ertchd.record._rerun_world.typical_experience`, the medoid of the TCP traces).
-    MCAP: the scene and every experience's joint path.
+    MCAP: the scene and every experience's joint path.  ``title``: the recording's name
+    (default ``<stage> <task>-<channel>`` of ``recording_id``).
     """
     paths = np.asarray(paths, dtype=float)
     if paths.ndim != 3 or paths.shape[2] != 6 or len(paths) == 0:
@@ -135,8 +194,17 @@ def write_experience_recordings(scene_spec: Any, paths: np.ndarray, out_dir: Pat
     if not 0 <= shown < len(paths):
         raise ValueError(f"show_path={show_path} is not an experience index (0..{len(paths) - 1})")
     rrd, mcap = _paths(out_dir, stage)
+    task, channel = _task_and_channel(recording_id)
+    about = (f"**Experience database of {task}**{_source(channel)}: "
+             f"{len(paths)} robot joint paths ({paths.shape[1]} waypoints × 6 joints) made from the "
+             "DMPs.  3D: the scene, every experience's tool-centre-point trace (faint) and the Elfin 5 "
+             f"following {'the most typical one, ' if show_path is None else ''}experience {shown} "
+             "(red), playing on the timeline `waypoint`.  Right: its joint angles (rad) and bar charts "
+             "of every experience's joint-space quality, one bar per experience in database order.")
     with open_recording(stage_app_id("experiences"), recording_id, rrd,
-                        blueprint=blueprint_for("experiences")) as rec, McapRecorder(mcap) as mc:
+                        blueprint=blueprint_for("experiences"),
+                        name=title or f"{stage} {_cell(recording_id)}", about=about) as rec, \
+            McapRecorder(mcap) as mc:
         log_scene(rec, scene_spec)
         log_experiences(rec, traces, selected=shown)
         log_robot_path(rec, scene_spec, paths[shown])
@@ -174,7 +242,7 @@ def write_plan_recording(scene_spec: Any, path: np.ndarray, out_dir: Path, recor
                          name: str, experience: np.ndarray | None = None,
                          trees: Sequence[tuple[np.ndarray, np.ndarray]] = (),
                          raw_path: np.ndarray | None = None,
-                         max_step: float | None = None) -> tuple[Path, Path]:
+                         max_step: float | None = None, title: str | None = None) -> tuple[Path, Path]:
     """One planned path (k, 6) in its scene, with the experience it came from and the trees
     (nodes (n, 6), parent index (n,)) drawn as TCP positions.
 
@@ -182,11 +250,21 @@ def write_plan_recording(scene_spec: Any, path: np.ndarray, out_dir: Path, recor
     TCP trace (``world/raw_path``; MCAP ``/plan/raw_path``).  ``max_step``: the robot is
     animated (and its TCP traced) along ``path`` interpolated so that no joint moves more than
     this (rad) between two frames (`densify_path`; a simplified path has few, far-apart
-    waypoints); None: one frame per waypoint.  MCAP's ``/plan/path`` holds the waypoints."""
+    waypoints); None: one frame per waypoint.  MCAP's ``/plan/path`` holds the waypoints.
+    ``title``: the recording's name (default ``plan <task>`` of ``recording_id`` ``plan-<task>``)."""
     rrd, mcap = _paths(out_dir, name)
     shown = path if max_step is None else densify_path(path, max_step)
-    with open_recording(stage_app_id("planning"), recording_id, rrd,
-                        blueprint=blueprint_for("planning")) as rec, McapRecorder(mcap) as mc:
+    what = recording_id.removeprefix("plan-")
+    about = (f"**A planned path for {what}**: the robot moving along it (red"
+             + (", after simplification; the planner's raw path in grey" if raw_path is not None else "")
+             + ") in the task's scene, playing on the timeline `waypoint`"
+             + ("; the experience it was repaired from in green" if experience is not None else "")
+             + f".  {len(path)} waypoints; joint angles in rad on the right."
+             + ("  The search trees (`world/tree`) start hidden: the eye icon in the blueprint panel "
+                "shows them." if trees else ""))
+    with open_recording(stage_app_id("planning"), recording_id, rrd, blueprint=blueprint_for("planning"),
+                        name=title or recording_id.replace("-", " ", 1), about=about) as rec, \
+            McapRecorder(mcap) as mc:
         log_scene(rec, scene_spec)
         log_robot_path(rec, scene_spec, shown)
         if experience is not None:
@@ -210,15 +288,32 @@ def write_plan_recording(scene_spec: Any, path: np.ndarray, out_dir: Path, recor
     return rrd, mcap
 
 
-def write_statistics_recordings(summary: pl.DataFrame, out_dir: Path,
-                                recording_id: str) -> tuple[Path, Path]:
+def write_statistics_recordings(summary: pl.DataFrame, out_dir: Path, recording_id: str,
+                                figures: Sequence[Path] = (), title: str | None = None) -> tuple[Path, Path]:
     """The benchmark's summary table as bar charts (Rerun: :func:`statistics_metrics`, grouped by
-    task × condition, one colour per planner) and JSON rows (MCAP)."""
+    task × condition, one colour per planner) and JSON rows (MCAP).
+
+    ``figures``: PNG files of the report (``fig8.png``, ``times.png``) shown first, each in a
+    tab of its own (``statistics/figures/<stem>``; missing ones are left out): bar charts
+    cannot label their groups, the figures do.  ``title``: the recording's name (default
+    ``statistics <tasks>``)."""
     rrd, mcap = _paths(out_dir, "statistics")
     metrics = statistics_metrics(summary)
-    blueprint = blueprint_for("statistics", metrics=metrics)
-    with open_recording(stage_app_id("statistics"), recording_id, rrd, blueprint=blueprint) as rec, \
+    shown = [Path(f) for f in figures if Path(f).is_file()]
+    blueprint = blueprint_for("statistics", metrics=metrics, figures=[f.stem for f in shown])
+    tasks = (summary.get_column("task").unique(maintain_order=True).to_list()
+             if "task" in summary.columns else [])
+    about = ("**Benchmark statistics** of " + (", ".join(map(str, tasks)) or "the run")
+             + f": {summary.height} cells (task × condition × planner)."
+             + ("  First tabs: the report's figures (Fig. 8: success and time per planner; every "
+                "run's time)." if shown else "")
+             + "  Bar charts: one per metric (its unit in its title); bars grouped by task × "
+             "condition, the x axis counts the groups, one colour per planner: the table names both.")
+    with open_recording(stage_app_id("statistics"), recording_id, rrd, blueprint=blueprint,
+                        name=title or "statistics " + ", ".join(map(str, tasks)), about=about) as rec, \
             McapRecorder(mcap) as mc:
+        for f in shown:
+            rec.log(f"{STATISTICS_FIGURES}/{f.stem}", rr.EncodedImage(path=f), static=True)
         log_statistics(rec, summary, metrics=metrics)
         for i, row in enumerate(summary.to_dicts()):
             mc.log_json("/statistics/summary", "ertchd.Statistics", row, t=i)
