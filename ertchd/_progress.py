@@ -42,13 +42,19 @@ class _Count:
     started: float = field(default_factory=time.monotonic)
     first_done: int = 0
     ended: bool = False
+    advanced: float = field(default_factory=time.monotonic)
+    """When ``done`` last grew."""
 
-    def eta(self) -> float | None:
-        """Seconds left at the rate since this key started (None before any progress)."""
+    def eta(self, now: float | None = None) -> float | None:
+        """Seconds left (None before any progress): the rate from the start to the last advance
+        times the items left, less the time since that advance (not below 0), so it counts
+        down while the count stands still instead of growing with the wait."""
         gained = self.done - self.first_done
         if gained <= 0 or self.done >= self.total:
             return None
-        return (time.monotonic() - self.started) / gained * (self.total - self.done)
+        now = time.monotonic() if now is None else now
+        per_item = (self.advanced - self.started) / gained
+        return max(per_item * (self.total - self.done) - (now - self.advanced), 0.0)
 
 
 def _duration(seconds: float) -> str:
@@ -123,6 +129,8 @@ class ProgressBoard:
             if new:
                 count = self._counts[key] = _Count(description or key, total, done, first_done=done)
             was_done = count.done >= count.total and not new
+            if done > count.done:
+                count.advanced = time.monotonic()
             count.done, count.total = done, total
             if description:
                 count.description = description
@@ -162,8 +170,8 @@ class ProgressBoard:
                     continue
                 pct = 100.0 * c.done / c.total if c.total else 100.0
                 eta = c.eta()
-                parts.append(f"{c.description} {c.done}/{c.total} ({pct:.0f} %"
-                             + (f", ETA {_duration(eta)})" if eta is not None else ")"))
+                tail = ")" if eta is None else f", ETA {_duration(eta)})" if eta >= 1 else ", ETA any moment)"
+                parts.append(f"{c.description} {c.done}/{c.total} ({pct:.0f} %{tail}")
         return " | ".join(parts)
 
     def _last(self) -> str:

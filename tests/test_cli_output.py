@@ -1,4 +1,5 @@
-"""What ``ertchd run`` says when it has finished: every recording by name, the store, Prefect."""
+"""What ``ertchd run`` says when it has finished: how many stages were cached, every recording
+by name, the commands that open the recordings and the Prefect UI, the store."""
 
 from pathlib import Path
 
@@ -21,5 +22,32 @@ def test_the_closing_summary_lists_every_recording_and_where_the_caches_are(tmp_
     for name in names:  # the plans and the statistics recording too, not only */*/recordings
         assert f"  {Path(name)}\n" in out, out
     assert f"store:       {tmp_path / 'store'}" in out
-    assert f"PREFECT_HOME={tmp_path / 'prefect'} prefect server start" in out
+    assert f"history in {tmp_path / 'prefect'}" in out
     assert f"ertchd verify {run}" in out
+
+
+def test_the_summary_points_to_ertchd_view_and_ui_not_a_raw_prefect_server(tmp_path, capsys):
+    """Issue 24 item 1: `ertchd ui RUN` and `ertchd view RUN`, not `PREFECT_HOME=… prefect server start`."""
+    run = tmp_path / "run"
+    run.mkdir()
+    _print_outputs({"run_dir": str(run), "report": None})
+    out = capsys.readouterr().out
+    assert f"look at it:  ertchd view {run}   (" in out
+    assert f"             ertchd ui {run}     (" in out
+    assert "prefect server start" not in out and "PREFECT_HOME=" not in out
+
+
+def test_the_summary_says_how_many_stages_were_cached(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    stages = {"demonstrations/box_place-mocap": "Cached", "demonstrations/box_place-rgb": "Recomputed",
+              "feature/box_place-mocap": "Cached", "experiences/box_place-mocap": "Completed",
+              "trials": "16 run", "report": "Completed"}
+    _print_outputs({"run_dir": str(run), "report": None, "stages": stages})
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("stages:"))
+    assert line == ("stages:      2 of 6 stages cached; computed now: demonstrations/box_place-rgb "
+                    "(recomputed: damaged in the store), experiences/box_place-mocap, trials (16 run), "
+                    "report"), line
+    # every trial from an earlier run: the trials count as cached
+    _print_outputs({"run_dir": str(run), "report": None, "stages": {"trials": "0 run", "report": "Cached"}})
+    assert "stages:      2 of 2 stages cached\n" in capsys.readouterr().out

@@ -6,6 +6,8 @@ import io
 import re
 import time
 
+import pytest
+
 from ertchd._progress import ProgressBoard, progress_board, progress_listener, report_progress
 
 
@@ -49,6 +51,21 @@ def test_eta_from_rate():
     board._counts["x"].started -= 10.0  # 10 s for the first 2 of 4
     board.update("x", 2, 4)
     assert "ETA 10 s" in board.summary()
+
+
+def test_eta_counts_down_while_the_count_stands_still():
+    """Issue 24: the heartbeat's ETA did not jump up at the same count (it grew with the wait)."""
+    board = ProgressBoard(io.StringIO(), terminal=False, interval=60)
+    board.update("x", 0, 4)
+    count = board._counts["x"]
+    count.started -= 10.0
+    board.update("x", 2, 4)  # 5 s an item: 10 s left
+    waits = [count.eta(count.advanced + w) for w in (0.0, 4.0, 8.0, 30.0)]
+    assert waits[0] == pytest.approx(10.0, abs=0.1)
+    assert waits == sorted(waits, reverse=True) and waits[-1] == 0.0
+    count.started -= 30.0
+    count.advanced -= 30.0  # the same rate, and 30 s since the last advance
+    assert "ETA any moment" in board.summary()
 
 
 def test_finish_ends_a_key_short_of_its_total():

@@ -203,25 +203,43 @@ def _run_flow(lock: Any, checked: Any, stopped: str) -> dict[str, Any]:
         watchdog.terminate()
 
 
+def _cached_line(stages: dict[str, str]) -> str:
+    """``7 of 10 stages cached; computed now: trials (16 run), report, plans``: how a run's
+    stages ended (the trials count as cached when every trial came from an earlier run)."""
+    cached = [k for k, v in stages.items() if v in ("Cached", "0 run")]
+    computed = [f"{k} ({v})" if v.endswith(" run") else f"{k} (recomputed: damaged in the store)"
+                if v == "Recomputed" else k for k, v in stages.items() if k not in cached]
+    line = f"{len(cached)} of {len(stages)} stages cached"
+    if computed:
+        shown = computed if len(computed) <= 6 else [*computed[:5], f"{len(computed) - 5} more"]
+        line += "; computed now: " + ", ".join(shown)
+    return line
+
+
 def _print_outputs(result: dict[str, Any]) -> None:
     """Where a finished run's outputs are, how to look at them and how to check them later:
-    every recording by name, the store and the Prefect history the run used."""
+    how many stages were cached, every recording by name, the commands that open the
+    recordings and the Prefect UI, the store the run used."""
     run_dir = Path(result["run_dir"])
     typer.echo(f"\nrun folder:  {run_dir}")
+    if result.get("stages"):
+        typer.echo(f"stages:      {_cached_line(result['stages'])}")
     if result.get("report"):
         typer.echo(f"report:      {result['report']}")
         typer.echo(f"figure:      {run_dir / 'report' / 'fig8.png'}")
     rrds = sorted(run_dir.rglob("*.rrd"))
-    typer.echo(f"recordings:  {len(rrds)} Rerun recordings (open one with `rerun FILE.rrd`), "
+    typer.echo(f"recordings:  {len(rrds)} Rerun recordings, "
                f"{len(list(run_dir.rglob('*.mcap')))} MCAP files beside them "
                "(Foxglove, `rerun mcap convert`):")
     for p in rrds:
         typer.echo(f"             {p.relative_to(run_dir)}")
+    typer.echo(f"look at it:  ertchd view {run_dir}   (the recordings in the Rerun viewer, by name)")
+    typer.echo(f"             ertchd ui {run_dir}     (the Prefect UI on this run's history, "
+               "on 127.0.0.1)")
     typer.echo(f"check later: ertchd verify {run_dir}")
     typer.echo(f"store:       {os.environ.get('ERTCHD_STORE', '?')} (the stage cache; a run from "
                "another folder uses its own unless ERTCHD_STORE or --store names this one)")
-    typer.echo(f"Prefect:     history in {os.environ.get('PREFECT_HOME', '?')}; see it with "
-               f"`PREFECT_HOME={os.environ.get('PREFECT_HOME', '?')} prefect server start`")
+    typer.echo(f"Prefect:     history in {os.environ.get('PREFECT_HOME', '?')} (`ertchd ui` opens it)")
 
 
 def verify(
