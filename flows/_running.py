@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -40,6 +41,7 @@ def _run_task(stage: Any, args: tuple, kwargs: dict[str, Any], runner: Any,
 
 def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, runner: Any = None,
               upstream: dict[str, Any] | None = None, ids: dict[str, Any] | None = None,
+              times: dict[str, float] | None = None,
               **kwargs: Any) -> FileRef:
     """Run a stage, served from the store when its entry is recorded and intact.
 
@@ -52,12 +54,14 @@ def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, r
     e.g. the run's process pool) a stage that computes runs there and this thread waits for
     it; ``upstream`` maps the stage's parameters to the task-run ids they came from (the
     edges of the flow run's graph), and ``ids[label]`` receives this stage's task-run id.
+    ``times[label]`` receives how long the stage took (s, wall time, a cached one included).
     """
     from prefect.utilities.callables import get_call_parameters
 
     from flows._stage_tasks import _SOURCES, store_root
     from flows._store import complete_entry
 
+    t0 = time.perf_counter()
     source = _SOURCES.get(stage.name)
     root = store_root()
     key = call_key(source, get_call_parameters(stage.fn, args, kwargs), root) if source is not None else None
@@ -75,6 +79,8 @@ def run_stage(states: dict[str, str], label: str, stage: Callable, *args: Any, r
     if how == "Cached" and Path(ref.path) != entry.resolve():
         how = "Completed"  # the stage's own key led elsewhere (e.g. another digest of its code)
     states[label] = how
+    if times is not None:
+        times[label] = time.perf_counter() - t0
     if key is not None:
         record_entry(root, stage.name, key, ref.path)
     if ids is not None:

@@ -135,6 +135,15 @@ def trials(specs: FileRef, context: Any, folder: str, chunk_size: int) -> int:
 register_code("trials", trial_chunk.fn, trials.fn, read_specs)
 
 
+def _trials_run_name() -> Any:
+    """The trials subflow run's name: ``<the pipeline run's name>: trials`` (its run folder's
+    name, :func:`flows.pipeline._flow_run_name`), fixed now (a callable: no template)."""
+    from prefect.runtime import flow_run
+
+    name = f"{flow_run.name or 'ertchd'}: trials"
+    return lambda: name
+
+
 def trials_stage(prof: Any, seed: int, context: Any, specs: list, dask_address: str | None,
                  workers: int) -> tuple[FileRef, int]:
     """Run the trials of ``specs`` that the run's trial folder lacks (the :func:`trials` subflow).
@@ -183,7 +192,8 @@ def trials_stage(prof: Any, seed: int, context: Any, specs: list, dask_address: 
                  f" on {dask_address or f'{workers} local Dask workers'}" if todo else "")
         # Nothing to run: no Dask cluster to start (seconds) for it.
         task_runner = _task_runner(dask_address, workers) if todo else ThreadPoolTaskRunner(max_workers=1)
-        ran = trials.with_options(task_runner=task_runner)(specs_ref, context, folder, prof.chunk_size)
+        ran = trials.with_options(task_runner=task_runner, flow_run_name=_trials_run_name())(
+            specs_ref, context, folder, prof.chunk_size)
         trials_ref = FileRef.of(read_trials(folder, local))
     log.info("trials done in %.1f s", time.perf_counter() - t0)
     return trials_ref, ran

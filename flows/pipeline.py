@@ -25,9 +25,12 @@ specs by reference (a Parquet file in the store, :func:`flows._trials.write_spec
 each chunk its slice.  Trials are resumable: finished chunks are stored as Parquet parts and
 skipped by the next run.
 
-What the Prefect UI shows: task runs named after their cell, each stage's start and end lines
-at INFO in the run's logs, keyed progress artifacts, the report (Fig. 8 inline), the summary
-table and the run folder as artifacts, and the flow's result persisted as JSON.
+What the Prefect UI shows: the flow run named after its run folder (``quick-20261223-1741``;
+its trials subflow ``<name>: trials``) and tagged ``profile:``, ``task:`` and ``demos:``
+(:func:`run_tags`), task runs named after their cell, each stage's start and end lines at INFO
+in the run's logs, keyed progress artifacts, the report (Fig. 8 inline, its wide tables split to
+fit the page), the summary table, and the run artifact (the run folder; per stage: cached or
+computed, how long, its output's path in the run folder), and the flow's result persisted as JSON.
 """
 
 from __future__ import annotations
@@ -66,8 +69,55 @@ CHANNELS = ("mocap", "rgb")
 
 
 # ----------------------------------------------------------------------------------- the flow
+def _flow_run_name() -> str:
+    """The flow run's name in the Prefect UI: its run folder's name (``quick-20261223-1741``),
+    from ``checked`` or ``out``.  A run without either (served, no ``out``) gets its folder's
+    name once the pre-flight has chosen it (:func:`_label_flow_run`)."""
+    from prefect.context import FlowRunContext
+
+    ctx = FlowRunContext.get()
+    params = (ctx.parameters if ctx is not None else None) or {}
+    checked = params.get("checked")
+    run_dir = checked.get("run_dir") if isinstance(checked, dict) else getattr(checked, "run_dir", None)
+    if run_dir or params.get("out"):
+        return Path(run_dir or params["out"]).name
+    profile = params.get("profile") or "quick"
+    name = profile.get("name", "run") if isinstance(profile, dict) else Path(str(profile)).stem
+    return f"{name} (run folder not chosen yet)"
+
+
+def run_tags(checked: Preflight) -> list[str]:
+    """The flow run's tags: ``profile:<name>``, ``task:<task>`` per task, ``demos:built-in`` or
+    ``demos:<folder>`` (a ``--demos`` run), and ``until:experiences`` for a run that stops there."""
+    tags = [f"profile:{checked.profile.name}", *(f"task:{t}" for t in checked.profile.tasks)]
+    sources = sorted({Path(u["source"]).name for u in (checked.user or {}).values()})
+    tags += [f"demos:{s}" for s in sources] or ["demos:built-in"]
+    if checked.until == "experiences":
+        tags.append("until:experiences")
+    return tags
+
+
+def _label_flow_run(checked: Preflight) -> None:
+    """Name this flow run after its run folder and add :func:`run_tags` to its tags (an API
+    that does not answer is logged, not raised: the run goes on unnamed)."""
+    from prefect.client.orchestration import get_client
+    from prefect.context import FlowRunContext
+
+    ctx = FlowRunContext.get()
+    if ctx is None or ctx.flow_run is None:
+        return
+    fr, name = ctx.flow_run, checked.run_dir.name
+    tags = list(dict.fromkeys([*(fr.tags or ()), *run_tags(checked)]))
+    try:
+        with get_client(sync_client=True) as client:
+            client.update_flow_run(fr.id, name=name if name != fr.name else None, tags=tags)
+        fr.name, fr.tags = name, tags
+    except Exception as exc:  # noqa: BLE001 - a label is not worth a failed run
+        get_run_logger().warning("could not name the flow run %s: %s", name, exc)
+
+
 @flow(name="ertchd-pipeline", log_prints=True, persist_result=True, result_serializer="json",
-      result_storage=store_root() / "prefect" / "flow-results")
+      result_storage=store_root() / "prefect" / "flow-results", flow_run_name=_flow_run_name)
 def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | None = None,
              dask_address: str | None = None, workers: int = 2, demos: str | None = None,
              tracker: str = "marker", until: str = "report",
@@ -135,6 +185,7 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
                             store=store_address(), yes=yes, api=run_api_url(),
                             log=get_run_logger().info)
     prof, seed = checked.profile, checked.seed
+    _label_flow_run(checked)
     with RunLock(checked.run_dir):
         run_dir = open_run_dir(checked.run_dir, prof.to_dict(), seed)
         return _pipeline_body(prof, seed, run_dir, checked.dask_address, checked.workers, checked.user,
@@ -142,7 +193,8 @@ def pipeline(profile: str | dict[str, Any] = "quick", seed: int = 0, out: str | 
 
 
 def _stage_chains(prof: Any, seed: int, channels: list[str], user: dict[str, Any] | None,
-                  scenes: dict[str, str], rrtc: bool) -> list[tuple[str, Callable[..., Any]]]:
+                  scenes: dict[str, str], rrtc: bool,
+                  times: dict[str, float] | None = None) -> list[tuple[str, Callable[..., Any]]]:
     """The independent chains of stages, each a function of (runner, ids) that runs its stages
     one after another and returns ``(refs, states)``: demonstrations → feature → experiences per
     task and channel (a user's demonstrations are one channel, "user", standing in for both),
@@ -156,14 +208,14 @@ def _stage_chains(prof: Any, seed: int, channels: list[str], user: dict[str, Any
             if user:
                 d = run_stage(states, dl, user_demonstrations, t, user[t]["source"], user[t]["tracker"],
                               user[t]["fingerprint"], stage_code(user_demonstrations.name), runner=runner,
-                              ids=ids)
+                              ids=ids, times=times)
             else:
                 d = run_stage(states, dl, demonstrations, t, ch, prof.trials_per_target, seed,
-                              stage_code(demonstrations.name), runner=runner, ids=ids)
+                              stage_code(demonstrations.name), runner=runner, ids=ids, times=times)
             f = run_stage(states, fl, feature, t, ch, d, stage_code(feature.name), scenes.get(t),
-                          runner=runner, ids=ids, upstream={"demos": ids.get(dl)})
+                          runner=runner, ids=ids, times=times, upstream={"demos": ids.get(dl)})
             e = run_stage(states, el, experiences, t, ch, f, prof.experiences, seed,
-                          stage_code(experiences.name), scenes.get(t), runner=runner, ids=ids,
+                          stage_code(experiences.name), scenes.get(t), runner=runner, ids=ids, times=times,
                           upstream={"feature_ref": ids.get(fl)})
             return {dl: d, fl: f, el: e}, states
 
@@ -175,7 +227,7 @@ def _stage_chains(prof: Any, seed: int, channels: list[str], user: dict[str, Any
             label = f"rrtc-experiences/{t}"
             r = run_stage(states, label, rrtc_experiences, t, prof.rrtc_experiences, seed,
                           prof.rrtc_time_limit, prof.rrtc_budget, stage_code(rrtc_experiences.name),
-                          scenes.get(t), runner=runner, ids=ids)
+                          scenes.get(t), runner=runner, ids=ids, times=times)
             return {label: r}, states
 
         return run
@@ -206,9 +258,10 @@ def _run_chains(chains: list[tuple[str, Callable[..., Any]]], runner: Any, refs:
 
 
 def _run_stages(prof: Any, seed: int, channels: list[str], user: dict[str, Any] | None,
-                scenes: dict[str, str], until: str, workers: int,
-                runner: Any) -> tuple[dict[str, FileRef], dict[str, str]]:
-    """Every stage before the trials (:func:`_stage_chains`), chain by chain on ``runner``.
+                scenes: dict[str, str], until: str, workers: int, runner: Any,
+                times: dict[str, float] | None = None) -> tuple[dict[str, FileRef], dict[str, str]]:
+    """Every stage before the trials (:func:`_stage_chains`), chain by chain on ``runner``;
+    ``times`` receives each stage's duration (s).
 
     Returns
     -------
@@ -222,7 +275,7 @@ def _run_stages(prof: Any, seed: int, channels: list[str], user: dict[str, Any] 
     log = get_run_logger()
     t0 = time.perf_counter()
     chains = _stage_chains(prof, seed, channels, user, scenes,
-                           rrtc=until != "experiences" and "ERTC-RRTC" in prof.planners)
+                           rrtc=until != "experiences" and "ERTC-RRTC" in prof.planners, times=times)
     log.info("stages: %d chains on %d processes", len(chains), workers)
     # ERTC-RRTC's builds have a wall-time budget (rrtc_budget): beside the CPU-heavy RGB
     # demonstrations they got fewer experiences in it (hook_hang 2 instead of 4 of 10 on 2
@@ -293,26 +346,30 @@ def _stages_and_trials(prof: Any, seed: int, run_dir: Path, dask_address: str | 
     channels = sorted({CHANNEL_OF_CONDITION[c] for c in prof.conditions})
     scenes = scenes or {}
     log = get_run_logger()
-    refs, states = _run_stages(prof, seed, channels, user, scenes, until, workers, runner)
+    times: dict[str, float] = {}
+    refs, states = _run_stages(prof, seed, channels, user, scenes, until, workers, runner, times)
     if until == "experiences":
         publish_run(run_dir, refs, states)
-        result = {"run_dir": str(run_dir), "report": None, "stages": states}
+        result = {"run_dir": str(run_dir), "report": None, "stages": states, "seconds": times}
         _run_artifact(result)
         log.info("stopped after the experiences (--until experiences); outputs in %s", run_dir)
         return result
     context = _trial_context(prof, seed, channels, refs, user, scenes)
     specs = trial_specs(prof, problem_ids(prof, seed, scenes), seed=seed)
+    t0 = time.perf_counter()
     trials_ref, ran = trials_stage(prof, seed, context, specs, dask_address, workers)
+    times["trials"] = time.perf_counter() - t0
     meta = _report_meta(prof, seed, code, len(specs), user, scenes)
     states["trials"] = f"{ran} run"
     rep, plans = _in_parallel([
         functools.partial(run_stage, states, "report", report, trials_ref, meta, stage_code(report.name),
-                          runner=runner),
+                          runner=runner, times=times),
         functools.partial(run_stage, states, "plans", plan_recordings, list(prof.tasks), context, seed,
-                          stage_code(plan_recordings.name), runner=runner)])
+                          stage_code(plan_recordings.name), runner=runner, times=times)])
     refs["trials"], refs["report"], refs["plans"] = trials_ref, rep, plans
     publish_run(run_dir, refs, states)
-    result = {"run_dir": str(run_dir), "report": str(run_dir / "report" / "report.md"), "stages": states}
+    result = {"run_dir": str(run_dir), "report": str(run_dir / "report" / "report.md"), "stages": states,
+              "seconds": times, "trials": len(specs)}
     _artifacts(run_dir)
     _run_artifact(result)
     get_run_logger().info("%d trials (%d run now, %d from earlier runs); outputs in %s", len(specs), ran,

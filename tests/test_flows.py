@@ -444,6 +444,12 @@ def test_artifacts_embed_the_figure_and_show_percentages(smoke_runs):
     rows = json.loads(arts["ertchd-summary"].data)
     assert len(rows) == 16 and all(re.fullmatch(r"\d+ % \[\d+ %, \d+ %\]", r["success"]) for r in rows), rows
     assert first["run_dir"] in arts["ertchd-run"].data
+    # every table of the report artifact fits the page (issue 24 item 3)
+    widths = [len(re.split(r"(?<!\\)\|", line.strip())) - 2
+              for line in md.splitlines() if line.startswith("|")]
+    assert widths and max(widths) <= 7, max(widths)
+    assert set(rows[0]) == {"task", "cond.", "planner", "n", "success", "time, all runs (mean ± sd)",
+                            "median"}
     progress = {**_artifacts(_flow_run_of(second["run_dir"]).id), **arts}
     from prefect.client.orchestration import get_client
     from prefect.client.schemas.filters import ArtifactFilter, ArtifactFilterKey
@@ -455,6 +461,46 @@ def test_artifacts_embed_the_figure_and_show_percentages(smoke_runs):
                 "progress-trials"):
         assert key in progress, sorted(progress)
         assert progress[key].type == "progress" and float(progress[key].data) == pytest.approx(100.0)
+
+
+def test_flow_runs_are_named_after_their_run_folder_and_tagged(smoke_runs):
+    """Issue 24 item 3: the Prefect UI lists a run by its folder's name (its trials subflow
+    too), tagged with the profile, the tasks and where the demonstrations came from."""
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import FlowFilter, FlowFilterName
+
+    for label in ("first", "second", "third"):
+        fr = _flow_run_of(smoke_runs[label]["run_dir"])
+        assert fr.name == label == Path(smoke_runs[label]["run_dir"]).name
+        assert {"profile:smoke", "task:box_place", "demos:built-in"} <= set(fr.tags), fr.tags
+    with get_client(sync_client=True) as client:
+        names = {r.name for r in client.read_flow_runs(
+            flow_filter=FlowFilter(name=FlowFilterName(any_=["ertchd-trials"])), limit=50)}
+    assert {"first: trials", "second: trials"} & names, names
+
+
+def test_the_run_artifact_has_a_row_per_stage(smoke_runs):
+    """The ``ertchd-run`` artifact: each stage cached or computed, how long it took, and its
+    output's path in the run folder (not the store's hash folder)."""
+    import re
+
+    third = smoke_runs["third"]
+    md = _artifacts(_flow_run_of(third["run_dir"]).id)["ertchd-run"].data
+    assert "| stage | how | took | output (in the run folder) |" in md
+    rows = dict(re.findall(r"^\| (\S+) \| ([^|]+) \| [\d.]+ s \| `\1/` \|$", md, re.M))
+    assert set(rows) == set(STAGE_FOLDERS), md
+    assert rows.pop("demonstrations/box_place-mocap").startswith("recomputed")
+    assert set(rows.values()) == {"cached"}, rows
+    assert f"- **stages**: {len(STAGE_FOLDERS) - 1} of {len(STAGE_FOLDERS)} cached" in md
+    assert f"ertchd view {third['run_dir']}" in md and f"ertchd ui {third['run_dir']}" in md
+    from flows._stage_tasks import store_root
+
+    assert str(store_root()) not in md  # the run folder's paths, not the store's hash folders
+
+
+STAGE_FOLDERS = ("demonstrations/box_place-mocap", "demonstrations/box_place-rgb", "feature/box_place-mocap",
+                 "feature/box_place-rgb", "experiences/box_place-mocap", "experiences/box_place-rgb",
+                 "rrtc-experiences/box_place", "trials", "report", "plans")
 
 
 def test_trials_take_their_specs_by_reference(smoke_runs, tmp_path):
