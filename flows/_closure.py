@@ -58,6 +58,7 @@ import ast
 import hashlib
 import inspect
 import textwrap
+import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from functools import cache
@@ -120,9 +121,16 @@ def _parse(path: Path, module: str, is_package: bool) -> _Parsed:
     return _parse_file(path, st.st_mtime_ns, st.st_size, module, is_package)
 
 
+_AST_LOCK = threading.Lock()
+"""One ``ast.parse`` at a time in a process: CPython 3.11's AST converter keeps its recursion
+depth in interpreter state, so two threads parsing at once (two runs' chains hashing their code)
+can fail with "SystemError: AST constructor recursion depth mismatch"."""
+
+
 @cache
 def _parse_file(path: Path, mtime_ns: int, size: int, module: str, is_package: bool) -> _Parsed:
-    tree = ast.parse(path.read_bytes(), filename=str(path))
+    with _AST_LOCK:
+        tree = ast.parse(path.read_bytes(), filename=str(path))
     package = module if is_package else module.rpartition(".")[0]
     top = set(map(id, tree.body)) if is_package else set()
     eager: list[Request] = []
@@ -220,10 +228,12 @@ def function_imports(*fns: Callable[..., Any]) -> tuple[Request, ...]:
         fn = inspect.unwrap(fn)
         module = inspect.getmodule(fn)
         package = module.__name__.rpartition(".")[0] if module is not None else ""
-        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+        with _AST_LOCK:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
         found.update(req for _, req in _requests(tree, package))
         if module is not None:
-            top = ast.parse(inspect.getsource(module)).body
+            with _AST_LOCK:
+                top = ast.parse(inspect.getsource(module)).body
             found.update(req for stmt in top if isinstance(stmt, (ast.Import, ast.ImportFrom))
                          for _, req in _requests(stmt, package))
     return tuple(sorted(found, key=lambda r: (r[0], r[1] or ())))
