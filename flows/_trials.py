@@ -13,7 +13,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -91,17 +94,68 @@ def _chunk_run_name(parameters: dict[str, Any]) -> str:
     return f"trial-chunk[{', '.join(cells)}: {len(chunk)} trials]"
 
 
+class _TellEachTrial:
+    """A chunk's trial executor that tells the trials flow of each trial it ends: a Dask event
+    on ``topic`` (:meth:`distributed.Worker.log_event`), which the flow counts
+    (:func:`_count_trial_events`), so the progress moves per trial, not per chunk.  Off a Dask
+    worker (a thread pool: nothing left to run) it tells no one."""
+
+    def __init__(self, execute: Any, topic: str | None) -> None:
+        self.execute, self.topic = execute, topic
+
+    def __call__(self, spec: Any) -> Any:
+        try:
+            return self.execute(spec)
+        finally:
+            if self.topic:
+                try:
+                    from distributed import get_worker
+
+                    get_worker().log_event(self.topic, 1)
+                except Exception:  # noqa: BLE001 - not on a Dask worker: the chunk's end counts
+                    pass
+
+
 @task(name="trial-chunk", retries=0, task_run_name=_chunk_run_name, cache_policy=NO_CACHE,
       persist_result=False)
-def trial_chunk(chunk: list, context: Any, folder: str) -> int:
+def trial_chunk(chunk: list, context: Any, folder: str, topic: str | None = None) -> int:
     """Run one chunk of trials and store it as one Parquet part (no Prefect cache: the result
     store is the resume mechanism).  A task's parameters stay in the process that runs it
     (the API records only where they came from), so a chunk's ``chunk_size`` specs are passed
-    as they are."""
+    as they are.  ``topic``: the Dask event topic each ended trial is told on
+    (:class:`_TellEachTrial`)."""
     from ertchd.bench import ChunkJob, TrialExecutor
 
     with chunk_folder(folder) as where:  # an object store: written here, uploaded as one object
-        return ChunkJob(TrialExecutor(localize_context(context)), where, on_error="record")(chunk)
+        execute = _TellEachTrial(TrialExecutor(localize_context(context)), topic)
+        return ChunkJob(execute, where, on_error="record")(chunk)
+
+
+@contextmanager
+def _count_trial_events(on_trial: Any) -> Iterator[str | None]:
+    """A Dask event topic of this trials run whose every event calls ``on_trial()`` (on the
+    client's thread), while the block runs; None (nothing counted) without a Dask client."""
+    import uuid
+
+    from prefect.context import FlowRunContext
+
+    ctx = FlowRunContext.get()
+    try:
+        client = ctx.task_runner.client if ctx is not None else None
+    except Exception:  # noqa: BLE001 - not a Dask task runner (a thread pool)
+        client = None
+    if client is None or not hasattr(client, "subscribe_topic"):
+        yield None
+        return
+    topic = f"ertchd-trial-done-{uuid.uuid4().hex}"
+    client.subscribe_topic(topic, lambda event: on_trial())
+    try:
+        yield topic
+    finally:
+        try:
+            client.unsubscribe_topic(topic)
+        except Exception:  # noqa: BLE001 - the cluster is going away: nothing to unsubscribe
+            pass
 
 
 @flow(name="ertchd-trials")
@@ -120,13 +174,28 @@ def trials(specs: FileRef, context: Any, folder: str, chunk_size: int) -> int:
     parts = chunks(todo, chunk_size)
     get_run_logger().info("%d trials in %d chunks (%d stored by earlier runs)", len(todo), len(parts),
                           total - len(todo))
-    futures = trial_chunk.map(parts, context=unmapped(context), folder=unmapped(folder))
-    finished = total - len(todo)
-    report_progress("trials", finished, total, "planning trials")
-    for fut in as_completed(list(futures)):
-        finished += fut.result()
-        update_progress_artifact(progress, 100.0 * finished / max(total, 1))
-        report_progress("trials", finished, total, "planning trials")
+    stored = total - len(todo)
+    counts = {"chunks": stored, "trials": stored}  # trials done by the chunks' ends, by the trials' events
+    lock = threading.Lock()
+
+    def shown() -> None:
+        done = max(counts["chunks"], min(counts["trials"], total))
+        report_progress("trials", done, total, "planning trials")
+
+    def one_trial() -> None:
+        with lock:
+            counts["trials"] += 1
+            shown()
+
+    report_progress("trials", stored, total, "planning trials")
+    with _count_trial_events(one_trial) as topic:
+        futures = trial_chunk.map(parts, context=unmapped(context), folder=unmapped(folder),
+                                  topic=unmapped(topic))
+        for fut in as_completed(list(futures)):
+            with lock:
+                counts["chunks"] += fut.result()
+                shown()
+            update_progress_artifact(progress, 100.0 * counts["chunks"] / max(total, 1))
     return len(todo)
 
 

@@ -52,7 +52,11 @@ def smoke_runs(prefect_home, tmp_path_factory):
         except BaseException as exc:  # noqa: BLE001 - reported by the test
             results[label] = exc
 
-    with pytest.MonkeyPatch.context() as mp:
+    from ertchd._progress import progress_listener
+
+    trial_counts: list[int] = []  # every count of the trials' progress (both runs)
+    with pytest.MonkeyPatch.context() as mp, \
+            progress_listener(lambda key, done, total: key == "trials" and trial_counts.append(done)):
         mp.setattr(flows._running, "STAGE_PROCESS_SETUP",
                    (functools.partial(stage_probes.count_calls, str(calls_log), COMPUTATIONS),))
         threads = [threading.Thread(target=run, args=(label,)) for label in ("first", "second")]
@@ -72,7 +76,8 @@ def smoke_runs(prefect_home, tmp_path_factory):
     damaged = Path(outputs["demonstrations/box_place-mocap"]["path"], "recordings", "demonstrations.rrd")
     damaged.write_bytes(b"damaged")
     third = pipeline(profile=str(profile), seed=0, out=str(folder / "third"), workers=2)
-    return {"first": first, "second": second, "third": third, "profile": profile, "calls": calls}
+    return {"first": first, "second": second, "third": third, "profile": profile, "calls": calls,
+            "trial_counts": trial_counts}
 
 
 def test_overlapping_runs_write_each_entry_once_and_agree(smoke_runs):
@@ -501,6 +506,13 @@ def test_the_run_artifact_has_a_row_per_stage(smoke_runs):
 STAGE_FOLDERS = ("demonstrations/box_place-mocap", "demonstrations/box_place-rgb", "feature/box_place-mocap",
                  "feature/box_place-rgb", "experiences/box_place-mocap", "experiences/box_place-rgb",
                  "rrtc-experiences/box_place", "trials", "report", "plans")
+
+
+def test_trial_progress_moves_per_trial(smoke_runs):
+    """Issue 24 item 1: the trials' progress counts each trial as it ends (Dask events from the
+    chunks), not only whole chunks (16 trials in chunks of 5 would show 0, 5, 10, 15, 16)."""
+    counts = smoke_runs["trial_counts"]
+    assert max(counts) == 16 and len(set(counts)) > 6, counts
 
 
 def test_trials_take_their_specs_by_reference(smoke_runs, tmp_path):
