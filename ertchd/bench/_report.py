@@ -164,5 +164,6 @@ def report_stage(trials: str | os.PathLike[str], out: str | os.PathLike[str],
     paths = write_report(out, table, meta)
     if recording_id is None:
         recording_id = f"statistics-{path_digest(trials)[:8]}"
-    write_statistics_recordings(summary(table), Path(out) / "recordings", recording_id)
+    write_statistics_recordings(summary(table), Path(out) / "recordings", recording_id,
+                                figures=[Path(out) / "fig8.png", Path(out) / "times.png"])
     return paths
