@@ -14,11 +14,11 @@ mapping's reading of the ground-truth arm).
 Then, from mocap demonstrations of the same demo ids (the same motions), how far the
 demonstrated person is from the robot's solution: (b) the averaged mocap feature of each
 target (:func:`ertchd.feature.average_feature`), read through the fixed task mapping, against
-the robot's outline vias (:func:`ertchd.demo._tasks.outline_gap`: RMS TCP-position distance
+the robot's outline vias (:func:`ertchd.demo.synthetic._tasks.outline_gap`: RMS TCP-position distance
 and tool-orientation angle over all vias and over the passage vias, where the trial scatter
 is below a mm), and the same at the passage vias of every ground-truth trial alone; (c)
 the share of ground-truth demos whose held object, on the person's actual path
-(:func:`ertchd.demo._tasks.held_object_path_clearance`), stays clear of the nominal scene,
+(:func:`ertchd.demo.synthetic._tasks.held_object_path_clearance`), stays clear of the nominal scene,
 next to the share for the fixed mapping's reading of the same arm (the manifest's
 ``min_clearance``: the robot replaying the person's exact arm).
 
@@ -46,8 +46,8 @@ from ertchd.demo import (
     task_outline,
     tracking_error_table,
 )
-from ertchd.demo._stage import TRUTH_RATE_HZ, _demo_seeds  # the stage's own seeding, to re-simulate
-from ertchd.demo._tasks import held_object_path_clearance, outline_gap
+from ertchd.demo.synthetic._stage import TRUTH_RATE_HZ, _demo_seeds  # the stage's own seeding, to re-simulate
+from ertchd.demo.synthetic._tasks import held_object_path_clearance, outline_gap
 from ertchd.feature import average_feature
 from ertchd.tasks import TASK_NAMES, get_task
 

@@ -4,7 +4,7 @@ A stage's store key and cache key carry :func:`closure_digest` of the ``ertchd``
 task imports (:func:`function_imports`) instead of a digest of the whole library, so an edit
 reruns only the stages whose code it touches: an edit under ``ertchd/bench/`` leaves the
 demonstrations, the feature and the experiences cached, while an edit in
-``ertchd/demo/_stage.py`` reruns the demonstrations (and everything after them, whose inputs
+``ertchd/demo/synthetic/_stage.py`` reruns the demonstrations (and everything after them, whose inputs
 then change).
 
 How the closure is computed (statically, from the source text; nothing is imported)

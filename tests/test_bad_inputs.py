@@ -620,7 +620,7 @@ def test_png_frame_numbers_give_the_time_and_missing_ones_are_gaps(tmp_path):
 
 def test_png_gaps_reach_the_tracks_table_at_their_times(tmp_path):
     from ertchd.demo import demo_arrays, sample_outline, simulate_trials, track_video
-    from ertchd.demo._render import marker_pixels, render_frame
+    from ertchd.demo.synthetic._render import marker_pixels, render_frame
 
     cam = _small_camera()
     trial = simulate_trials(sample_outline(), 1, seed=4)[0]

@@ -62,7 +62,7 @@ def test_an_edit_under_bench_leaves_the_human_stages_cached(package_copy):
 
 def test_an_edit_in_the_demonstrations_code_reruns_them(package_copy):
     before = _keys()
-    _edit(package_copy, "demo/_stage.py")
+    _edit(package_copy, "demo/synthetic/_stage.py")
     after = _keys()
     assert after["demonstrations"] != before["demonstrations"]
     assert after["report"] == before["report"]  # the report reads the trials, not the demo code

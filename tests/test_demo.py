@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from ertchd.demo import mocap_tracks, sample_outline, simulate_trials, split_demos, truth_table
-from ertchd.demo._arm import ArmDimensions, pitch_yaw
-from ertchd.demo._mocap import MOCAP_NOISE_MAE
-from ertchd.demo._outline import Outline, Via
-from ertchd.demo._timing import min_jerk
 from ertchd.demo._tracks import validate_truth
+from ertchd.demo.synthetic._arm import ArmDimensions, pitch_yaw
+from ertchd.demo.synthetic._mocap import MOCAP_NOISE_MAE
+from ertchd.demo.synthetic._outline import Outline, Via
+from ertchd.demo.synthetic._timing import min_jerk
 from ertchd.robot import direction_from_pitch_yaw, pitch_yaw_from_direction
 
 

@@ -10,7 +10,7 @@ from ertchd.demo import (
     simulate_trials,
     tracking_error,
 )
-from ertchd.demo._dataset import write_demo
+from ertchd.demo.synthetic._dataset import write_demo
 
 
 def test_write_and_load_demo(tmp_path):

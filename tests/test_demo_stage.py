@@ -27,12 +27,12 @@ from ertchd.demo import (
     task_outline,
     tracking_error_table,
 )
-from ertchd.demo._arm import ArmDimensions, pitch_yaw
-from ertchd.demo._outline import Outline, Via
-from ertchd.demo._person import Person, person_for_seed
-from ertchd.demo._render import marker_pixels
-from ertchd.demo._stage import TRUTH_RATE_HZ, _demo_seeds
-from ertchd.demo._tasks import (
+from ertchd.demo.synthetic._arm import ArmDimensions, pitch_yaw
+from ertchd.demo.synthetic._outline import Outline, Via
+from ertchd.demo.synthetic._person import Person, person_for_seed
+from ertchd.demo.synthetic._render import marker_pixels
+from ertchd.demo.synthetic._stage import TRUTH_RATE_HZ, _demo_seeds
+from ertchd.demo.synthetic._tasks import (
     MIN_PASSAGE_SCATTER,
     PASSAGE_SCATTER,
     PASSAGE_SCATTER_RATIO,
@@ -41,7 +41,7 @@ from ertchd.demo._tasks import (
     passage_clearances,
     task_camera,
 )
-from ertchd.demo._timing import min_jerk
+from ertchd.demo.synthetic._timing import min_jerk
 from ertchd.feature import average_feature, hand_pose_from_elbow_wrist
 from ertchd.tasks import TASK_NAMES, build_scene, get_task
 from ertchd.tasks._frame import task_frame

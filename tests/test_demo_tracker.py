@@ -20,7 +20,7 @@ from ertchd.demo import (
     truth_table,
     write_video,
 )
-from ertchd.demo._render import marker_pixels, render_frame
+from ertchd.demo.synthetic._render import marker_pixels, render_frame
 
 CAM = side_camera()
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from ertchd.demo import demo_arrays, mocap_tracks, sample_outline, simulate_trials, task_outline
-from ertchd.demo._arm import ArmDimensions, hand_frame, pitch_yaw
-from ertchd.demo._outline import Outline, Via
-from ertchd.demo._person import (
+from ertchd.demo.synthetic._arm import ArmDimensions, hand_frame, pitch_yaw
+from ertchd.demo.synthetic._outline import Outline, Via
+from ertchd.demo.synthetic._person import (
     GRASP_ALONG_RANGE,
     GRASP_LATERAL_MAX,
     MAX_GRASP_OFFSET,
@@ -21,9 +21,14 @@ from ertchd.demo._person import (
     Person,
     person_for_seed,
 )
-from ertchd.demo._stage import ground_truth_clearance
-from ertchd.demo._tasks import ROUTE_FRACTION, held_object_path_clearance, outline_gap, passage_clearances
-from ertchd.demo._timing import PHASE_WARP_LIMIT, min_jerk
+from ertchd.demo.synthetic._stage import ground_truth_clearance
+from ertchd.demo.synthetic._tasks import (
+    ROUTE_FRACTION,
+    held_object_path_clearance,
+    outline_gap,
+    passage_clearances,
+)
+from ertchd.demo.synthetic._timing import PHASE_WARP_LIMIT, min_jerk
 from ertchd.feature import average_feature
 from ertchd.tasks import TASK_NAMES
 from ertchd.tasks._frame import GRASP_FROM_WRIST

@@ -65,7 +65,7 @@ def demos(
     """Generate the default demonstrations of a task on one channel (one folder per demo)."""
     from ertchd._outdir import OutFolderError
     from ertchd.demo import DemoDataError, record_demonstrations, tracking_error_table
-    from ertchd.demo._stage import demo_id_for
+    from ertchd.demo.synthetic._stage import demo_id_for
     from ertchd.tasks import get_task
 
     _check_task(task)

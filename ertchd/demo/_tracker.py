@@ -20,15 +20,16 @@ import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol, runtime_checkable
 
 import cv2
 import numpy as np
 import polars as pl
 from scipy import signal
 
-from ._arm import pitch_yaw
+from ertchd.robot import pitch_yaw_from_direction
+
 from ._camera import Camera
-from ._demonstrator import Trial
 from ._markers import DEFAULT_MARKER_RADIUS, MARKERS, MarkerSpec
 from ._track_arrays import DemoArrays, split_demos, tracks_from_arrays
 from ._tracks import DemoDataError, check_frame_rate
@@ -36,6 +37,7 @@ from ._video import open_video
 
 __all__ = [
     "Detection",
+    "JointSeries",
     "TrackResult",
     "TrackerSettings",
     "detect_markers",
@@ -559,9 +561,30 @@ def _lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
     return out
 
 
-def _as_demos(obj, channel: str | None) -> dict[str, DemoArrays] | Trial:
-    if isinstance(obj, Trial):
-        return obj
+@runtime_checkable
+class JointSeries(Protocol):
+    """Joint positions sampled over time: one demonstration's ground truth for :func:`tracking_error`.
+
+    Any object with these two attributes will do, e.g. a :class:`DemoArrays` or a simulated
+    trial of the synthetic person (``ertchd.demo.synthetic.Trial``); the real-data path names
+    no particular source of truth.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (T,)
+        Sample times (s), increasing.
+    joints : Mapping[str, numpy.ndarray]
+        Joint name (at least ``elbow``, ``wrist`` and the joint compared) -> positions (T, 3).
+    """
+
+    @property
+    def t(self) -> np.ndarray: ...
+
+    @property
+    def joints(self) -> Mapping[str, np.ndarray]: ...
+
+
+def _as_demos(obj, channel: str | None) -> dict[str, DemoArrays]:
     if isinstance(obj, DemoArrays):
         return {obj.demo_id: obj}
     if isinstance(obj, pl.DataFrame):
@@ -573,7 +596,7 @@ def _as_demos(obj, channel: str | None) -> dict[str, DemoArrays] | Trial:
 
 def tracking_error(
     tracked: pl.DataFrame | DemoArrays,
-    truth: pl.DataFrame | DemoArrays | Trial,
+    truth: pl.DataFrame | DemoArrays | Mapping[str, JointSeries] | JointSeries,
     *,
     joint: str = "wrist",
     lowpass_hz: float | None = None,
@@ -585,8 +608,9 @@ def tracking_error(
     ----------
     tracked : polars.DataFrame or DemoArrays
         Tracks (one or several demos; ``channel`` selects one channel if several).
-    truth : polars.DataFrame, DemoArrays or Trial
-        Ground truth with the same demo ids (a Trial stands for the single tracked demo).
+    truth : polars.DataFrame, DemoArrays, mapping of demo id to JointSeries, or JointSeries
+        Ground truth with the same demo ids; any other :class:`JointSeries` (such as a
+        simulated ``Trial``) stands for the single tracked demo.
         Truth is linearly interpolated to the tracked time stamps.
     joint : str
         Joint whose position error is reported (the paper: the right wrist).
@@ -601,18 +625,19 @@ def tracking_error(
         direction, averaged over all valid samples; ``n`` valid samples and ``gaps`` skipped.
     """
     tr = _as_demos(tracked, channel)
-    gt = _as_demos(truth, None)
+    gt: Mapping[str, JointSeries]
+    if isinstance(truth, JointSeries) and not isinstance(truth, DemoArrays | pl.DataFrame | Mapping):
+        if len(tr) != 1:
+            raise ValueError(f"a single truth series ({type(truth).__name__}) needs exactly one tracked demo")
+        gt = dict.fromkeys(tr, truth)  # the one tracked demo's truth
+    else:
+        gt = _as_demos(truth, None)
     errs: list[np.ndarray] = []
     gaps = 0
     for demo_id, d in tr.items():
-        if isinstance(gt, Trial):
-            if len(tr) != 1:
-                raise ValueError("a Trial as truth needs exactly one tracked demo")
-            g_t, g = gt.t, gt.joints
-        else:
-            if demo_id not in gt:
-                raise ValueError(f"no ground truth for demo {demo_id!r}")
-            g_t, g = gt[demo_id].t, gt[demo_id].joints
+        if demo_id not in gt:
+            raise ValueError(f"no ground truth for demo {demo_id!r}")
+        g_t, g = gt[demo_id].t, gt[demo_id].joints
         t = d.t
         gi = {
             k: np.column_stack([np.interp(t, g_t, g[k][:, a]) for a in range(3)])
@@ -623,8 +648,8 @@ def tracking_error(
             fs = 1.0 / np.median(np.diff(t))
             e, w, j = (_lowpass(a, fs, lowpass_hz) for a in (e, w, j))
             gi = {k: _lowpass(v, fs, lowpass_hz) for k, v in gi.items()}
-        p, y = pitch_yaw(e, w)
-        gp, gy = pitch_yaw(gi["elbow"], gi["wrist"])
+        p, y = pitch_yaw_from_direction(w - e)
+        gp, gy = pitch_yaw_from_direction(gi["wrist"] - gi["elbow"])
         dyaw = np.angle(np.exp(1j * (y - gy)))
         row = np.column_stack([np.abs(j - gi[joint]), np.abs(p - gp), np.abs(dyaw)])
         ok = np.all(np.isfinite(row), axis=1)

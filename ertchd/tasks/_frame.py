@@ -18,7 +18,7 @@ its module); the mapping and the grasp distance are here.
 with ``d(p, y) = (cos p cos y, cos p sin y, −sin p)``.  :meth:`TaskFrame.feature_from_via`
 is the inverse; :func:`ertchd.demo.task_outline` uses it to write the robot's outline as
 held-object features for the synthetic demonstrator.  The mapping is fixed: it knows nothing
-of the person who demonstrates.  The synthetic person (``ertchd.demo._person.Person``)
+of the person who demonstrates.  The synthetic person (``ertchd.demo.synthetic._person.Person``)
 holds the object with their own grasp offset and wrist posture, so their tracked arm read
 through this mapping is a few cm and degrees off the robot's outline, as a real person's is.
 

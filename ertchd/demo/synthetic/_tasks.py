@@ -4,7 +4,7 @@ The demonstrated task of a target is the robot's obstacle-avoiding outline
 (:meth:`ertchd.tasks.TaskDef.outline`, TCP via poses in the nominal scene): the held object
 must pass through those poses. :func:`task_outline` writes them as the features that the
 task's fixed feature → TCP mapping (:func:`ertchd.tasks.task_frame`) turns into them
-(``Outline.held_object``). The person who demonstrates (:class:`ertchd.demo._person.Person`,
+(``Outline.held_object``). The person who demonstrates (:class:`ertchd.demo.synthetic._person.Person`,
 drawn from the seed) holds the object with their own grasp offset and wrist posture, which the
 mapping does not know, so their tracked arm mapped back is a few cm and degrees off the
 outline — as a real person's would be. The task frame of the demonstrations is the robot base
@@ -32,7 +32,7 @@ How a careful person carries the held object through the scene's narrow passages
   (:func:`held_object_path_clearance`).
 * The hand rests at passage vias (``Via.stop``), so every segment between two of them is
   straight (rest-to-rest minimum jerk), as the robot's scripted path is.
-* Every via gets its own shoulder (:func:`ertchd.demo._arm.natural_shoulders`: the person leans or
+* Every via gets its own shoulder (:func:`ertchd.demo.synthetic._arm.natural_shoulders`: the person leans or
   steps between shelf and desk), so the forearm meets the pitch/yaw that the person's wrist
   posture needs at the via exactly.
 
@@ -47,12 +47,12 @@ from functools import lru_cache
 
 import numpy as np
 
+from ertchd.demo._camera import Camera, side_camera
 from ertchd.tasks import build_scene, get_task, tcp_pose
 from ertchd.tasks._frame import task_frame
 from ertchd.world import held_object_clearance
 
 from ._arm import ArmDimensions, natural_shoulders
-from ._camera import Camera, side_camera
 from ._demonstrator import Trial
 from ._outline import Outline
 
@@ -185,9 +185,9 @@ def held_object_path(task: str, trial: Trial) -> np.ndarray:
     """TCP poses of the held object where the trial's person really held it.
 
     ``task_frame(task).tcp_poses(trial.object_feature)``: the person's ground-truth arm, read
-    with the person's own grasp (:meth:`ertchd.demo._person.Grasp.object_from_arm`).
-    :func:`ertchd.demo._stage.ground_truth_clearance` instead reads the arm through the fixed mapping:
-    the robot replaying the person's exact arm, off by the person's grasp offset and wrist
+    with the person's own grasp (:meth:`ertchd.demo.synthetic._person.Grasp.object_from_arm`).
+    :func:`ertchd.demo.synthetic._stage.ground_truth_clearance` instead reads the arm through the
+    fixed mapping: the robot replaying the person's exact arm, off by the person's grasp offset and wrist
     posture.
 
     Parameters

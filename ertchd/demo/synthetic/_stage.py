@@ -20,9 +20,9 @@ Channels:
 
 * ``"mocap"`` — :func:`mocap_tracks` at 100 Hz (0.47 mm mean absolute noise).
 * ``"rgb"`` — the person rendered at 60 fps by the task's side camera
-  (:func:`ertchd.demo._tasks.task_camera`) with motion blur and noise, encoded as ``rgb.mp4``, decoded
-  again and tracked by the colour-marker tracker (:func:`track_video`): the tracks come from
-  the real video file. Markers not found are gaps (NaN, confidence 0), counted in the
+  (:func:`ertchd.demo.synthetic._tasks.task_camera`) with motion blur and noise, encoded as
+  ``rgb.mp4``, decoded again and tracked by the colour-marker tracker (:func:`track_video`): the
+  tracks come from the real video file. Markers not found are gaps (NaN, confidence 0), counted in the
   manifest, never filled in. The body (torso, head, legs) follows the demonstrator's moving
   shoulder.
 
@@ -53,13 +53,8 @@ from typing import Any
 import numpy as np
 
 from ertchd._io import atomic_write_json
-from ertchd.feature import hand_pose_from_elbow_wrist
-from ertchd.tasks import TASK_NAMES, build_scene, get_task
-from ertchd.tasks._frame import task_frame
-from ertchd.world import held_object_clearance
-
-from ._camera import Camera
-from ._demo_folder import (
+from ertchd.demo._camera import Camera
+from ertchd.demo._demo_folder import (
     FORMAT,
     MANIFEST_NAME,
     DemoEntry,
@@ -68,14 +63,19 @@ from ._demo_folder import (
     folder_hashes,
     write_demo_folder,
 )
+from ertchd.demo._markers import DEFAULT_MARKER_RADIUS
+from ertchd.demo._tracker import track_video
+from ertchd.demo._tracks import DemoDataError, write_tracks, write_truth
+from ertchd.demo._video import write_video
+from ertchd.feature import hand_pose_from_elbow_wrist
+from ertchd.tasks import TASK_NAMES, build_scene, get_task
+from ertchd.tasks._frame import task_frame
+from ertchd.world import held_object_clearance
+
 from ._demonstrator import Trial, simulate_trials
-from ._markers import DEFAULT_MARKER_RADIUS
 from ._mocap import mocap_tracks, truth_table
 from ._render import RenderSettings, render_demo_frames
 from ._tasks import held_object_path_clearance, task_camera, task_outline
-from ._tracker import track_video
-from ._tracks import DemoDataError, write_tracks, write_truth
-from ._video import write_video
 
 __all__ = [
     "STAGE_CHANNELS",
@@ -230,8 +230,8 @@ def record_demonstrations(
         ``progress(done, total, demo_id, status)`` after each demo (status ``"written"`` or
         ``"skipped"``).
     camera : Camera, optional
-        The RGB camera; default :func:`ertchd.demo._tasks.task_camera` (640×480, 60 fps). Mocap demos
-        store its calibration too (the paper filmed and motion-captured at once).
+        The RGB camera; default :func:`ertchd.demo.synthetic._tasks.task_camera` (640×480,
+        60 fps). Mocap demos store its calibration too (the paper filmed and motion-captured at once).
     duration_range : tuple[float, float], optional
         Demo durations (s); default the task's ``TaskDef.demo_durations``.
 

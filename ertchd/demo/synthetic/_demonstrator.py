@@ -5,14 +5,14 @@ y ⟂ sagittal plane (to the body's left), z ⟂ transverse plane (up); right-ha
 
 The demonstrator is built from one concept per module:
 
-* :mod:`ertchd.demo._arm` — the arm (upper arm 0.30 m, forearm 0.27 m, hand 0.09 m), the
+* :mod:`ertchd.demo.synthetic._arm` — the arm (upper arm 0.30 m, forearm 0.27 m, hand 0.09 m), the
   hand-direction convention and the two-link geometry: elbow swivel for a fixed shoulder,
   exact elbow and shoulder for per-via shoulders;
-* :mod:`ertchd.demo._timing` — minimum-jerk segments between vias, resting at ``stop`` vias,
+* :mod:`ertchd.demo.synthetic._timing` — minimum-jerk segments between vias, resting at ``stop`` vias,
   re-timed by a phase warp;
-* :mod:`ertchd.demo._outline` — the outline: vias (pose, scatter, rest, route choice) and a
+* :mod:`ertchd.demo.synthetic._outline` — the outline: vias (pose, scatter, rest, route choice) and a
   fixed or per-via shoulder;
-* :mod:`ertchd.demo._person` — the person who demonstrates: own grasp offset, wrist posture,
+* :mod:`ertchd.demo.synthetic._person` — the person who demonstrates: own grasp offset, wrist posture,
   regrasp, route and timing habits, drawn from the seed for held-object outlines;
 * this module — one trial's continuous motion (:class:`ArmMotion`, :func:`make_motion`), its
   sampled ground truth (:class:`Trial`) and the repeated, scattered trials of an outline
@@ -311,7 +311,7 @@ def simulate_trials(
     ``duration_range`` and segment-time jitter (±15 %), and moves through the vias with
     minimum-jerk segments (resting at vias with ``Via.stop``, or at all if ``stop_at_vias``).
 
-    Then the person (see :mod:`ertchd.demo._person`): every run of route vias (``Via.route``) is
+    Then the person (see :mod:`ertchd.demo.synthetic._person`): every run of route vias (``Via.route``) is
     shifted by one offset uniform in the ball of the run's smallest radius, the trial's grasp
     (:meth:`Person.trial_grasp`) turns the via poses into the arm poses that hold the object
     there (:meth:`Grasp.arm_from_object`), and every segment's phase is warped

@@ -3,7 +3,7 @@
 Arm model: upper arm 0.30 m, forearm 0.27 m, hand 0.09 m, no twist, and a wrist that is
 straight for the nominal person (hand tip on the elbow→wrist line extended: the paper's
 heuristic holds exactly) and bent by the person's wrist posture otherwise
-(:class:`ertchd.demo._person.Grasp`). The realised pitch/yaw (ground truth) are those of the
+(:class:`ertchd.demo.synthetic._person.Grasp`). The realised pitch/yaw (ground truth) are those of the
 elbow→wrist direction (:func:`pitch_yaw`).
 
 Direction convention: d = (cos p cos y, cos p sin y, −sin p); pitch p > 0 points the hand
@@ -11,7 +11,7 @@ down, yaw y is the azimuth from +x towards +y (task frame: x forward from the bo
 left, z up).
 
 Two ways to place the elbow, one per shoulder model of an outline
-(:class:`ertchd.demo._outline.Outline`):
+(:class:`ertchd.demo.synthetic._outline.Outline`):
 
 * **Fixed shoulder**: the arm has 4 DoF (wrist position + swivel of the elbow about the
   shoulder–wrist axis, :func:`elbow_position`), so a via's pitch/yaw is a *target*: the swivel

@@ -19,13 +19,14 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from ._camera import Camera
+from ertchd.demo._camera import Camera
+from ertchd.demo._tracker import TrackResult, track_video
+from ertchd.demo._tracks import GapReport, read_tracks, read_truth, write_tracks, write_truth
+from ertchd.demo._video import write_video
+
 from ._demonstrator import Trial
 from ._mocap import mocap_tracks, truth_table
 from ._render import RenderSettings, render_frames
-from ._tracker import TrackResult, track_video
-from ._tracks import GapReport, read_tracks, read_truth, write_tracks, write_truth
-from ._video import write_video
 
 __all__ = ["DemoRecord", "load_demo", "write_demo"]
 

@@ -11,9 +11,10 @@ from __future__ import annotations
 import numpy as np
 import polars as pl
 
+from ertchd.demo._track_arrays import tracks_from_arrays, truth_from_arrays
+from ertchd.demo._tracks import JOINTS
+
 from ._demonstrator import Trial
-from ._track_arrays import tracks_from_arrays, truth_from_arrays
-from ._tracks import JOINTS
 
 __all__ = ["MOCAP_NOISE_MAE", "mocap_tracks", "truth_table"]
 

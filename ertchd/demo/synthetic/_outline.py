@@ -1,14 +1,14 @@
 """Task outlines: the via hand poses a demonstrator moves through, and the shoulder(s).
 
 An :class:`Outline` is a sequence of at least two :class:`Via` poses in the task frame (wrist
-position, hand pitch and yaw; see :mod:`ertchd.demo._arm` for the direction convention) and
+position, hand pitch and yaw; see :mod:`ertchd.demo.synthetic._arm` for the direction convention) and
 a right-shoulder model:
 
 * **Fixed shoulder** (``Outline.shoulders`` is None): a via's pitch/yaw is a *target* the
   arm gets as close to as it can.
 * **Per-via shoulders** (``Outline.shoulders`` (K, 3)): the person leans or steps between
   vias; each via's shoulder is placed to meet its pitch/yaw exactly
-  (:func:`ertchd.demo._arm.natural_shoulders`), and between vias the shoulder follows the
+  (:func:`ertchd.demo.synthetic._arm.natural_shoulders`), and between vias the shoulder follows the
   same minimum-jerk timing as the wrist.
 
 Per-via options: ``Via.scatter`` scales the trial-to-trial scatter of that via (e.g. 0.1 in a
@@ -18,7 +18,7 @@ that the segment between two resting vias is a straight line (rest-to-rest minim
 
 ``Outline.held_object`` marks outlines whose vias are poses of the held object in the task
 mapping's feature form (the task outlines of :func:`ertchd.demo.task_outline`) rather than of
-the wrist (:func:`sample_outline`); see :mod:`ertchd.demo._person`.
+the wrist (:func:`sample_outline`); see :mod:`ertchd.demo.synthetic._person`.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ class Via:
     position : numpy.ndarray, shape (3,)
         Wrist position in the task frame (m).
     pitch, yaw : float
-        Target hand direction (rad), see :mod:`ertchd.demo._arm`.
+        Target hand direction (rad), see :mod:`ertchd.demo.synthetic._arm`.
     scatter : float
         Scale (≥ 0) of the trial-to-trial scatter of this via's position and pose (1 = the
         ``simulate_trials`` defaults; e.g. 0.1 in a narrow passage).
@@ -94,7 +94,7 @@ class Outline:
         Per-via shoulder positions (the person leans or steps between vias). Each gives the
         direction from the via's exact elbow (``wrist − forearm · d(pitch, yaw)``) to the
         shoulder; the trial's shoulder is placed one upper-arm length along it, so the via's
-        pitch/yaw is met exactly. See :func:`ertchd.demo._arm.natural_shoulders`.
+        pitch/yaw is met exactly. See :func:`ertchd.demo.synthetic._arm.natural_shoulders`.
     held_object : bool
         The vias are poses of the held object in the task mapping's feature form (the task
         outlines): :func:`ertchd.demo.simulate_trials`' default demonstrator is then a person drawn from

@@ -9,7 +9,7 @@ carries the object through those poses with their own hand, which the mapping do
 
 * a **grasp offset** (:class:`Grasp`): the grasp point lies ``along`` further along the hand
   than the mapping's distance and ``left`` / ``up`` beside it (hand frame of
-  :func:`ertchd.demo._arm.hand_frame`);
+  :func:`ertchd.demo.synthetic._arm.hand_frame`);
 * a **wrist posture**: the hand is bent against the forearm by ``wrist_pitch`` /
   ``wrist_yaw``, so the elbow→wrist direction a tracker sees is not the tool's direction
   (the ground-truth hand tip follows the bent hand);
@@ -19,7 +19,7 @@ carries the object through those poses with their own hand, which the mapping do
   of the held object's clearance) and **timing**: on top of the duration and segment-time
   draws, every segment's phase is warped (``phase_skew`` ± ``phase_jitter``: at the
   segment's half time its phase is that much ahead or behind, the peak speed early or late;
-  :func:`ertchd.demo._timing.min_jerk`).
+  :func:`ertchd.demo.synthetic._timing.min_jerk`).
 
 The person reaches each (scattered, route-shifted) object pose exactly with their own grasp
 (:meth:`Grasp.arm_from_object`); their actual held-object path is
@@ -209,7 +209,7 @@ class Person:
         Per-trial change of each wrist angle (rad, ≥ 0, uniform ±).
     phase_skew : float
         The person's habitual phase warp of every segment (see
-        :func:`ertchd.demo._timing.min_jerk`).
+        :func:`ertchd.demo.synthetic._timing.min_jerk`).
     phase_jitter : float
         Per-trial, per-segment phase warp around ``phase_skew`` (≥ 0, uniform ±);
         ``|phase_skew| + phase_jitter`` ≤ :data:`PHASE_WARP_MAX`.

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._camera import Camera
+from ertchd.demo._camera import Camera
+from ertchd.demo._markers import DEFAULT_MARKER_RADIUS, MARKERS, MarkerSpec
+
 from ._demonstrator import ArmMotion, Trial
-from ._markers import DEFAULT_MARKER_RADIUS, MARKERS, MarkerSpec
 
 __all__ = [
     "RenderSettings",

@@ -21,9 +21,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ertchd.demo._stage import record_demonstrations
 from ertchd.demo._tracks import read_tracks
 from ertchd.tasks import get_task
+
+from ._stage import record_demonstrations
 
 __all__ = ["write_user_demos"]
 
