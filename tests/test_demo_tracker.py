@@ -204,6 +204,28 @@ def test_tracking_error_exact_and_wrapping(trial):
         tracking_error(tracked.with_columns(pl.lit("other").alias("demo_id")), truth)
 
 
+def test_tracking_error_takes_any_joint_series_as_one_demos_truth(trial):
+    """The real-data path names no source of truth: a simulated Trial and any object with
+    ``t`` and ``joints`` (a JointSeries) stand for the one tracked demo, whatever its id."""
+    from types import SimpleNamespace
+
+    from ertchd.demo import JointSeries
+
+    shifted = truth_table(trial, "take07", "shelf-pick", 0).with_columns(
+        pl.lit("rgb").alias("channel"), pl.lit(1.0, dtype=pl.Float32).alias("confidence"),
+        pl.col("z") - 0.05)
+    plain = SimpleNamespace(t=trial.t, joints=trial.joints)
+    assert isinstance(trial, JointSeries) and isinstance(plain, JointSeries)
+    err = tracking_error(shifted, plain)
+    assert err == tracking_error(shifted, trial)
+    assert err["z"] == pytest.approx(0.05) and err["x"] < 1e-12
+    two = pl.concat([shifted, shifted.with_columns(pl.lit("take08").alias("demo_id"))])
+    with pytest.raises(ValueError, match="needs exactly one tracked demo"):
+        tracking_error(two, plain)
+    with pytest.raises(TypeError, match="unsupported input"):
+        tracking_error(shifted, SimpleNamespace(t=trial.t))
+
+
 def _hide_part_of(frame, cam, joints, name, share=0.35):
     """Paint shirt over the right ``share`` of a marker's disc, as a limb in front would."""
     (u, v), r = marker_pixels(cam, joints)[name]
