@@ -29,15 +29,8 @@ from ertchd.demo._importers import (
 )
 from ertchd.demo._markers import DEFAULT_MARKER_RADIUS
 from ertchd.demo._mediapipe import track_video_mediapipe
-from ertchd.demo._track_arrays import demo_arrays, split_demos
-from ertchd.demo._tracker import (
-    JointSeries,
-    TrackerSettings,
-    detect_markers,
-    track_frames,
-    track_video,
-    tracking_error,
-)
+from ertchd.demo._track_arrays import JointSeries, demo_arrays, split_demos
+from ertchd.demo._tracker import TrackerSettings, detect_markers, track_frames, track_video, tracking_error
 from ertchd.demo._tracks import DemoDataError, read_tracks, read_truth, write_tracks, write_truth
 from ertchd.demo._user import UserDemoError, import_user_demonstrations, scan_user_demonstrations
 from ertchd.demo._video import open_video, write_video

@@ -10,13 +10,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import polars as pl
 
 from ._tracks import JOINTS, TRACK_SCHEMA, TRUTH_SCHEMA, XYZ, DemoDataError
 
-__all__ = ["DemoArrays", "demo_arrays", "split_demos", "tracks_from_arrays", "truth_from_arrays"]
+__all__ = [
+    "DemoArrays",
+    "JointSeries",
+    "demo_arrays",
+    "split_demos",
+    "tracks_from_arrays",
+    "truth_from_arrays",
+]
 
 
 @dataclass(frozen=True)
@@ -57,6 +65,30 @@ class DemoArrays:
     def gaps(self, joint: str) -> np.ndarray:
         """Boolean gap mask of a joint, shape (T,)."""
         return ~np.all(np.isfinite(self.joints[joint]), axis=1)
+
+
+@runtime_checkable
+class JointSeries(Protocol):
+    """Joint positions sampled over time: one demonstration's ground truth for
+    :func:`ertchd.demo.tracking_error`.
+
+    Any object with these two attributes will do, e.g. a :class:`DemoArrays` or a simulated
+    trial of the synthetic person (``ertchd.demo.synthetic.Trial``); the real-data path names
+    no particular source of truth.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (T,)
+        Sample times (s), increasing.
+    joints : Mapping[str, numpy.ndarray]
+        Joint name (at least ``elbow``, ``wrist`` and the joint compared) -> positions (T, 3).
+    """
+
+    @property
+    def t(self) -> np.ndarray: ...
+
+    @property
+    def joints(self) -> Mapping[str, np.ndarray]: ...
 
 
 def tracks_from_arrays(

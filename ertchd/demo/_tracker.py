@@ -20,7 +20,6 @@ import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, runtime_checkable
 
 import cv2
 import numpy as np
@@ -31,13 +30,12 @@ from ertchd.robot import pitch_yaw_from_direction
 
 from ._camera import Camera
 from ._markers import DEFAULT_MARKER_RADIUS, MARKERS, MarkerSpec
-from ._track_arrays import DemoArrays, split_demos, tracks_from_arrays
+from ._track_arrays import DemoArrays, JointSeries, split_demos, tracks_from_arrays
 from ._tracks import DemoDataError, check_frame_rate
 from ._video import open_video
 
 __all__ = [
     "Detection",
-    "JointSeries",
     "TrackResult",
     "TrackerSettings",
     "detect_markers",
@@ -559,29 +557,6 @@ def _lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
         if b - a >= 8:
             out[a:b] = signal.sosfiltfilt(sos, x[a:b], axis=0, padlen=min(3 * 5, b - a - 1))
     return out
-
-
-@runtime_checkable
-class JointSeries(Protocol):
-    """Joint positions sampled over time: one demonstration's ground truth for :func:`tracking_error`.
-
-    Any object with these two attributes will do, e.g. a :class:`DemoArrays` or a simulated
-    trial of the synthetic person (``ertchd.demo.synthetic.Trial``); the real-data path names
-    no particular source of truth.
-
-    Attributes
-    ----------
-    t : numpy.ndarray, shape (T,)
-        Sample times (s), increasing.
-    joints : Mapping[str, numpy.ndarray]
-        Joint name (at least ``elbow``, ``wrist`` and the joint compared) -> positions (T, 3).
-    """
-
-    @property
-    def t(self) -> np.ndarray: ...
-
-    @property
-    def joints(self) -> Mapping[str, np.ndarray]: ...
 
 
 def _as_demos(obj, channel: str | None) -> dict[str, DemoArrays]:
