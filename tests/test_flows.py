@@ -22,6 +22,8 @@ SMOKE_PROFILE = {
     # in tests/test_bench_runner.py, and trials cost ~2-4 s each here.
     "planners": ["ERTC-HD", "ERTC-RRTC", "GMR-RRT", "GMR-RRT-demos"],
 }
+N_TRIALS = 2 * len(SMOKE_PROFILE["planners"])
+"""Trials of a smoke run: 4 planners × 2 conditions × 1 problem × 1 repeat."""
 
 
 COMPUTATIONS = {"ertchd.stages": ("record_demonstrations", "build_human_database", "build_rrtc_database"),
@@ -96,7 +98,8 @@ def test_overlapping_runs_write_each_entry_once_and_agree(smoke_runs):
     docs = [json.loads(Path(r["run_dir"], "outputs.json").read_text()) for r in (first, second)]
     assert docs[0]["outputs"] == docs[1]["outputs"]
     assert docs[0]["files"] == docs[1]["files"] and len(docs[0]["files"]) > 20
-    assert sorted([first["stages"].pop("trials"), second["stages"].pop("trials")]) == ["0 run", "16 run"]
+    trial_stages = sorted([first["stages"].pop("trials"), second["stages"].pop("trials")])
+    assert trial_stages == ["0 run", f"{N_TRIALS} run"]
     # a run that waited for an entry reused it ("Completed"), or found the other's cache record
     assert set(first["stages"].values()) | set(second["stages"].values()) <= {"Completed", "Cached"}
     store = Path(docs[0]["outputs"]["demonstrations/box_place-mocap"]["path"]).parents[1]
@@ -111,7 +114,7 @@ def test_pipeline_writes_every_output(smoke_runs):
     report = (run / "report" / "report.md").read_text()
     assert report.startswith("#")
     # the report's Run list names the trial count once (the flow's meta key is the report's own)
-    n = 2 * len(SMOKE_PROFILE["planners"])  # 4 planners × 2 conditions × 1 problem × 1 repeat
+    n = N_TRIALS
     assert [line for line in report.splitlines() if "trials**:" in line] == [f"- **trials**: {n}"], report
     assert (run / "report" / "fig8.png").stat().st_size > 10_000
     trials = pl.read_parquet(run / "report" / "trials.parquet")
@@ -374,7 +377,7 @@ def _artifacts(flow_run_id) -> dict[str, object]:
 
 STAGE_RUNS = ("demonstrations[box_place/mocap]", "demonstrations[box_place/rgb]", "feature[box_place/mocap]",
               "feature[box_place/rgb]", "experiences[box_place/mocap]", "experiences[box_place/rgb]",
-              "rrtc-experiences[box_place]", "report[smoke: 16 trials]", "plans[box_place]")
+              "rrtc-experiences[box_place]", f"report[smoke: {N_TRIALS} trials]", "plans[box_place]")
 
 
 def test_stage_logs_and_the_run_folder_reach_the_api(smoke_runs):
@@ -431,7 +434,7 @@ def test_flow_result_is_persisted(smoke_runs):
     # (an earlier test took "trials" out of the returned dict)
     assert {k: v for k, v in stored["stages"].items() if k != "trials"} == \
         {k: v for k, v in first["stages"].items() if k != "trials"}
-    assert stored["stages"]["trials"] in ("0 run", "16 run")
+    assert stored["stages"]["trials"] in ("0 run", f"{N_TRIALS} run")
 
 
 def test_artifacts_embed_the_figure_and_show_percentages(smoke_runs):
@@ -449,7 +452,8 @@ def test_artifacts_embed_the_figure_and_show_percentages(smoke_runs):
     fig = (Path(first["run_dir"]) / "report" / "fig8.png").read_bytes()
     assert inline and base64.b64decode(inline.group(1)) == fig
     rows = json.loads(arts["ertchd-summary"].data)
-    assert len(rows) == 16 and all(re.fullmatch(r"\d+ % \[\d+ %, \d+ %\]", r["success"]) for r in rows), rows
+    assert len(rows) == N_TRIALS  # one row per task, condition and planner: one trial each here
+    assert all(re.fullmatch(r"\d+ % \[\d+ %, \d+ %\]", r["success"]) for r in rows), rows
     assert first["run_dir"] in arts["ertchd-run"].data
     # every table of the report artifact fits the page (issue 24 item 3)
     widths = [len(re.split(r"(?<!\\)\|", line.strip())) - 2
@@ -512,9 +516,9 @@ STAGE_FOLDERS = ("demonstrations/box_place-mocap", "demonstrations/box_place-rgb
 
 def test_trial_progress_moves_per_trial(smoke_runs):
     """Issue 24 item 1: the trials' progress counts each trial as it ends (Dask events from the
-    chunks), not only whole chunks (16 trials in chunks of 5 would show 0, 5, 10, 15, 16)."""
+    chunks), not only whole chunks (8 trials in chunks of 5 would show 0, 5, 8)."""
     counts = smoke_runs["trial_counts"]
-    assert max(counts) == 16 and len(set(counts)) > 6, counts
+    assert max(counts) == N_TRIALS and len(set(counts)) > 3, counts
 
 
 def test_trials_take_their_specs_by_reference(smoke_runs, tmp_path):
