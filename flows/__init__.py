@@ -15,6 +15,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ertchd._home import ertchd_home
+
 OFFLINE_SETTINGS = {
     "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
     "DO_NOT_TRACK": "1",
@@ -33,7 +35,7 @@ def configure_prefect(home: str | os.PathLike | None = None) -> None:
     ``PREFECT_HOME`` defaults to ``.ertchd/prefect`` below the current directory and the stage
     store (``ERTCHD_STORE``) to ``.ertchd/store``; values already in the environment win.
     """
-    base = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve()
+    base = ertchd_home().resolve()
     os.environ.setdefault("PREFECT_HOME", str(Path(home).resolve() if home else base / "prefect"))
     os.environ.setdefault("ERTCHD_STORE", str(base / "store"))
     for key, value in OFFLINE_SETTINGS.items():

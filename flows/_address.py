@@ -13,6 +13,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ertchd._home import ertchd_home
+
 
 class StoreAddressError(ValueError):
     """An ``ERTCHD_STORE`` / ``--store`` value that names no usable store."""
@@ -78,6 +80,6 @@ def local_root(address: str) -> Path:
     local = local_store_path(address)
     if local is not None:
         return local
-    home = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).absolute()
+    home = ertchd_home().absolute()
     return home / STORE_CACHE / hashlib.sha256(address.encode()).hexdigest()[:16]
 

@@ -17,6 +17,7 @@ from typing import Any
 from prefect import get_run_logger
 
 import flows  # noqa: F401  (offline Prefect settings before prefect is imported)
+from ertchd._home import ertchd_home
 from ertchd._progress import finish_progress, report_progress
 from flows._cache import call_key, lookup_entry, record_entry
 from flows._refs import FileRef
@@ -225,7 +226,7 @@ def local_cluster_kwargs(workers: int) -> dict[str, Any]:
     """
     # Processes, one thread each: PyBullet clients are not safe to share across threads.
     # Scratch space below ERTCHD_HOME, one sub-folder per worker, not a temp folder shared by all.
-    scratch = Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve() / "dask-scratch"
+    scratch = ertchd_home().resolve() / "dask-scratch"
     return {"n_workers": workers, "threads_per_worker": 1, "processes": True, "host": "127.0.0.1",
             "protocol": "tls://", "security": True, "dashboard_address": None,
             "worker_dashboard_address": None, "local_directory": str(scratch),

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ertchd._home import ertchd_home
+
 RUN_MARKER = ".ertchd-run.json"
 OUTPUTS_NAME = "outputs.json"
 LOCK_NAME = ".ertchd-run.lock"
@@ -365,7 +367,7 @@ def default_prefect_home() -> Path:
     ``PREFECT_HOME``, else ``$ERTCHD_HOME/prefect``, else ``./.ertchd/prefect``."""
     if os.environ.get("PREFECT_HOME"):
         return Path(os.environ["PREFECT_HOME"]).resolve()
-    return Path(os.environ.get("ERTCHD_HOME", ".ertchd")).resolve() / "prefect"
+    return ertchd_home().resolve() / "prefect"
 
 
 def prefect_home(run: str | os.PathLike[str] | None) -> Path:
