@@ -10,7 +10,7 @@ Four built-in profiles live in `PROFILES`:
     (ERTC-HD with the DMPs rolled out for each query; beyond the paper) and GMR-RRT-demos
     (GMR-RRT with its mixture fitted to the demonstrations themselves; beyond the paper).
 ``standard``
-    Numbers worth reading on 2 cores in about an hour and a half: the paper's time limits
+    Numbers worth reading on 2 cores in about an hour: the paper's time limits
     (60 / 20 / 60 s) and all eight planners, condition 1 = 5 / 10 / 5 problems, condition 2 = all (6 / 8 / 7),
     1 run each, so every cell has at least 5 runs (the report's evidence threshold,
     ``MIN_RUNS`` in `ertchd.bench._paper`).  Budget, 2 workers:
@@ -30,15 +30,18 @@ Four built-in profiles live in `PROFILES`:
       (42 RGB demonstrations of 2.5-5 s at 60 fps, rendered at ~40 frames/s: ~5 min),
       100 human-derived experiences per database (~2 s each), the ERTC-RRTC database (below,
       at most ~11 min) and the plan recordings and report (~2 min): ~17 min, ~86 min in all.
+    * measured (commit 0e0ea62, 2026-12-23, a quiet 2-core machine, 328 trials;
+      ``benchmarks/results/standard-s0-0e0ea62/``): **57.5 min** cold, of which the stages
+      6.7 min (the three ERTC-RRTC databases 2.4 min) and the trials 50.4 min.  The fast
+      checker made both estimates above pessimistic: ERTC-HD now solves every condition-1
+      problem of this profile, and RRT-Connect most shelf ones.
 
-    ERTC-RRTC's database is reduced: the paper uses 100 RRT-Connect experiences, but our
-    RRT-Connect solves only 3 of 23 simplified shelf draws and 2 of 61 hook draws at 10 s, so
-    100 would take hours.  Here: up to 20 experiences, 10 s per draw, at most 300 s per task
-    (``rrtc_budget``, a bound on the build).  From those rates, about 30 draws per task: the
-    shelf gets ~4 experiences (none with probability (20/23)^30 ~ 2 %), the box its 20 within
-    ~60 s, the hooks ~1 (none with probability (59/61)^30 ~ 37 %; then ERTC-RRTC has no hook
-    database and its hook trials are recorded as failures saying so).  Build time at most
-    300 + ~60 + 300 s ~ 11 min.  ERTC-RRTC's numbers here are those of that small database.
+    ERTC-RRTC's database is reduced: the paper uses 100 RRT-Connect experiences.  Here: up to
+    20 experiences, 10 s per draw, at most 300 s per task (``rrtc_budget``, a bound on the
+    build).  Measured at 0e0ea62: 20 of 20 simplified shelf draws solved (74 s), 20 of 20 box
+    draws (24 s), 20 of 23 hook draws (140 s).  (With the old ~15 k checks per second our
+    RRT-Connect solved only 3 of 23 shelf and 2 of 61 hook draws at 10 s, hence the bound.)
+    ERTC-RRTC's numbers here are those of that 20-experience database.
 ``quick``
     The whole pipeline within about 10 min on 2 cores: one demonstration per target and
     channel (6 / 8 / 7 per task), 100 human-derived experiences, up to 10 RRT-Connect
