@@ -75,9 +75,21 @@ touches the scene over a demonstration's last 3–8 (box) and 22–34 (hooks) wa
 demonstrations each checked; the person's grasp and wrist offsets of a few cm are carried
 into the robot's path by the fixed mapping), and the trees that fail stop 0.15–0.25 rad
 (box) and 0.08–0.14 rad (hooks) from the goal.  Condition 1: every RGB shelf
-demonstration ends out of the robot's reach (no IK at waypoints 83–90: the RGB depth error),
-so there is no shelf model and GMR-RRT-demos fails there by construction; box 0/5 vs 0/5 and
-hooks 1/5 vs 1/5 within the cap.
+demonstration then ended out of the robot's reach (no IK at waypoints 83–90: the RGB depth
+error, fixed since by the tracker's forearm length), so there was no shelf model; box 0/5 vs
+0/5 and hooks 1/5 vs 1/5 within the cap.
+
+The standard reproduction (commit 0e0ea62, two demonstrations per target, the paper's limits,
+a quiet machine; ``benchmarks/results/standard-s0-0e0ea62/``), GMR-RRT vs GMR-RRT-demos,
+condition 2 → condition 1: shelf 6/6 vs 6/6 → 5/5 vs 5/5 (9 of 12 RGB shelf demonstrations
+mapped, 3 dropped for jerk), box 7/8 vs 5/8 → 1/10 vs 2/10, hooks 1/7 vs 1/7 → 1/5 vs 1/5 (each
+time the one problem the straight line solves).  Why the shelf is easy and the box and hooks
+are not for a single tree (``benchmarks/goal_reach.py``): of the configurations within 0.2 rad
+of the goal, those collision-free *and* seeing the goal in a straight motion are 99.8 % on the
+shelf (its tight end is the start, which the tree grows out of), 0.2 % on the box and 2.0 % on
+the hooks.  What separates the box from the hooks is the model's guidance into that corridor:
+the mapped demonstrations' late waypoints are collision-free at 0.68 on the box against 0.03 on
+the hooks (above).
 """
 
 from __future__ import annotations
